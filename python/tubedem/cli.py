@@ -1,0 +1,97 @@
+"""The ``tubedem`` command line: ``run``, ``report``, ``schema`` and ``theory``.
+
+User mistakes (a bad scene, an unreachable target, a missing engine) end with one line on stderr
+and exit status 2, never a traceback; a LIGGGHTS stage that fails ends with status 1.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from .engine import EngineError
+from .packing import PackingError
+from .scene import SceneError
+
+
+def _cmd_run(args) -> int:
+    from .pipeline import Run
+    from .scene import load
+
+    scene = load(args.scene)
+    out = args.out or f"results/{scene['scene.name']}"
+    echo = (lambda *a, **k: None) if args.quiet else (lambda msg: print(msg, file=sys.stderr))
+    summary = Run(scene, out, progress=None if not args.no_progress else False, echo=echo).execute()
+    keys = ["n_particles", "phi0", "K", "mu_mobilised", "friction_length_fit_m", "friction_length_theory_m",
+            "friction_length_rel_error", "friction_length_mobilised_rel_error", "piston_mach",
+            "force_balance_rel_error"]
+    print(json.dumps({k: summary[k] for k in keys} | {"stage_wall_time_s": summary["stage_wall_time_s"],
+                                                       "run_dir": str(out)}, indent=2))
+    return 0
+
+
+def _cmd_report(args) -> int:
+    from .report import make_plots
+
+    for p in make_plots(args.run_dir):
+        print(p)
+    return 0
+
+
+def _cmd_schema(args) -> int:
+    from .scene import schema_markdown
+
+    print(schema_markdown())
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="tubedem", description=__doc__.splitlines()[0])
+    sub = ap.add_subparsers(dest="command", required=True)
+    r = sub.add_parser("run", help="run a scene end to end into a run directory")
+    r.add_argument("scene", help="scene TOML file, e.g. inputs/scenes/default.toml")
+    r.add_argument("--out", help="run directory (default results/<scene name>)")
+    r.add_argument("--quiet", action="store_true", help="print only the final JSON")
+    r.add_argument("--no-progress", action="store_true", help="no progress bar even on a terminal")
+    r.set_defaults(func=_cmd_run)
+    p = sub.add_parser("report", help="redraw the plots of a finished run directory")
+    p.add_argument("run_dir")
+    p.set_defaults(func=_cmd_report)
+    s = sub.add_parser("schema", help="print every scene key as a markdown table")
+    s.set_defaults(func=_cmd_schema)
+    try:
+        from .theory_cli import add_theory_parser, run_theory
+    except ImportError:  # pragma: no cover - the theory module is optional at import time
+        pass
+    else:
+        add_theory_parser(sub)
+        for name, action in sub.choices.items():
+            if name == "theory":
+                action.set_defaults(func=run_theory)
+    return ap
+
+
+
+
+def main(argv=None) -> int:
+    ap = build_parser()
+    try:
+        args = ap.parse_args(argv)
+    except SystemExit as exc:   # argparse already printed its one-line usage error
+        return int(exc.code or 0) if exc.code not in (None, 0) else 0
+    try:
+        return int(args.func(args) or 0)
+    except (SceneError, PackingError) as exc:
+        print(f"tubedem: {exc}", file=sys.stderr)
+        return 2
+    except EngineError as exc:
+        msg = str(exc)
+        print(f"tubedem: {msg}", file=sys.stderr)
+        return 2 if "not on PATH" in msg else 1
+    except KeyboardInterrupt:
+        print("tubedem: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,81 @@
+"""DEM profiles against the quasi-static friction wave: the Janssen decay of the axial stress.
+
+Hill & Kapila (seeds/000, section 4.2; shared/physics/hill-kapila.md): at fixed solid fraction the
+axial stress decays from the piston as Sigma(x) = sigma_p exp(-x/l), l = delta/(mu_w K), with
+delta = A/P and K the ratio of wall normal stress to axial stress, here measured from the run.
+Grains can roll instead of sliding, so the friction actually mobilised at the wall,
+mu_mob = tau_w / sigma_n, is measured too and the decay length compared with delta/(mu_mob K).
+The fit uses the slices in contact with the wall, away from the piston and the end plate.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, asdict
+
+import numpy as np
+
+
+@dataclass
+class FrictionFit:
+    friction_length_fit_m: float
+    friction_length_theory_m: float
+    friction_length_rel_error: float
+    friction_length_mobilised_m: float
+    friction_length_mobilised_rel_error: float
+    K: float
+    mu_mobilised: float
+    piston_stress_fit_pa: float
+    fit_r2: float
+    fit_slices: int
+    fit_x_range_m: tuple[float, float]
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def _through_origin_slope(x, y) -> float:
+    return float(np.sum(x * y) / np.sum(x * x))
+
+
+def fit_friction_length(x_m, sigma_zz_pa, wall_normal_pa, wall_shear_pa, *, delta_m: float, mu_w: float,
+                        x_min_m: float, x_max_m: float) -> FrictionFit:
+    """Fit Sigma = sigma_p exp(-x/l) for x_min <= x <= x_max (x: distance from the piston face).
+
+    K and mu_mob are least-squares slopes through the origin of wall normal stress against axial
+    stress and of wall shear against wall normal stress over the same slices.
+    """
+    x = np.asarray(x_m, float)
+    s = np.asarray(sigma_zz_pa, float)
+    sn = np.asarray(wall_normal_pa, float)
+    tw = np.asarray(wall_shear_pa, float)
+    use = (x >= x_min_m) & (x <= x_max_m) & (s > 0) & np.isfinite(s) & np.isfinite(sn) & np.isfinite(tw)
+    if use.sum() < 3:
+        raise ValueError(f"friction-length fit: only {int(use.sum())} loaded slices between "
+                         f"{x_min_m:g} m and {x_max_m:g} m from the piston; need at least 3")
+    x, s, sn, tw = x[use], s[use], sn[use], tw[use]
+    slope, intercept = np.polyfit(x, np.log(s), 1)
+    pred = intercept + slope * x
+    ss_res = float(np.sum((np.log(s) - pred) ** 2))
+    ss_tot = float(np.sum((np.log(s) - np.log(s).mean()) ** 2))
+    l_fit = -1.0 / slope if slope < 0 else float("inf")
+    K = _through_origin_slope(s, sn)
+    mu_mob = _through_origin_slope(sn, tw)
+    l_th = delta_m / (mu_w * K) if mu_w > 0 and K > 0 else float("inf")
+    l_mob = delta_m / (mu_mob * K) if mu_mob > 0 and K > 0 else float("inf")
+    return FrictionFit(
+        friction_length_fit_m=float(l_fit),
+        friction_length_theory_m=float(l_th),
+        friction_length_rel_error=float((l_fit - l_th) / l_th),
+        friction_length_mobilised_m=float(l_mob),
+        friction_length_mobilised_rel_error=float((l_fit - l_mob) / l_mob),
+        K=float(K),
+        mu_mobilised=float(mu_mob),
+        piston_stress_fit_pa=float(np.exp(intercept)),
+        fit_r2=1.0 - ss_res / ss_tot if ss_tot > 0 else 1.0,
+        fit_slices=int(use.sum()),
+        fit_x_range_m=(float(x.min()), float(x.max())),
+    )
+
+
+def janssen_profile(x_m, piston_stress_pa: float, length_m: float):
+    """sigma_p exp(-x/l)."""
+    return piston_stress_pa * np.exp(-np.asarray(x_m, float) / length_m)

@@ -1,0 +1,298 @@
+"""Full 1-D continuum solution of piston-driven compaction in a tube with wall friction.
+
+Solves the Lagrangian mass and momentum equations of Hill & Kapila (seeds/000, section 3; the
+"full numerical solution" of section 4.3 and Fig. 4), in the compressibility scaling of
+``tubedem.compaction`` (p~ = S0 p, S0 = f'(0)/phi0, h~ = h/l_f, l_f = delta/(phi0 mu K),
+t~ = a0 t/l_f, M = u/a0, psi = rho0/rho):  d psi/dt = dM/dh,  dM/dt = -d(p + q)/dh - c_f p,
+with c_f = 1 (c_f = 0: no friction) and q a von Neumann-Richtmyer plus linear artificial viscosity.
+Staggered finite volumes (psi in cells, M at nodes; conservative, so captured shocks obey the jump
+conditions) are advanced with the L-stable two-stage SDIRK scheme; each stage is one tridiagonal
+Newton solve in the nodal velocities. The implicit step is essential: the Lagrangian sound speed
+Z = sqrt(-dp/dpsi) grows as e^{M_p t/eps} at the piston, so the step is set by the shock region
+only. Only the disturbed part of the tube (plus a buffer) is solved.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.linalg import solve_banded
+
+from .analytics import zero_friction_shock
+from .compaction import CompactionLaw
+
+_GAMMA = 1.0 - 1.0 / math.sqrt(2.0)  # SDIRK2 (Alexander), stiffly accurate and L-stable
+
+
+@dataclass
+class ContinuumSolution:
+    """Result of ``solve_piston``. Profiles are stored at ``times`` (rows): cell values ``p`` (p~,
+    equal to the dimensionless axial stress S0 Sigma/kappa), ``psi`` (rho0/rho) on ``h_cells``, nodal
+    particle Mach number ``M`` and Eulerian positions ``x_nodes`` on ``h_nodes``. The history arrays
+    (every step) hold the tracked leading shock (Lagrangian position, pressure just behind it) and
+    the piston pressure."""
+
+    law: CompactionLaw
+    mach_piston: float
+    friction: float
+    h_nodes: np.ndarray
+    times: np.ndarray
+    p: np.ndarray
+    psi: np.ndarray
+    M: np.ndarray
+    x_nodes: np.ndarray
+    hist_t: np.ndarray
+    hist_shock_h: np.ndarray
+    hist_shock_p: np.ndarray
+    hist_piston_p: np.ndarray
+    n_steps: int = 0
+    n_newton: int = 0
+    stats: dict = field(default_factory=dict)
+
+    @property
+    def h_cells(self) -> np.ndarray:
+        return 0.5 * (self.h_nodes[1:] + self.h_nodes[:-1])
+
+    @property
+    def phi(self) -> np.ndarray:
+        return self.law.phi0 / self.psi
+
+    @property
+    def x_cells(self) -> np.ndarray:
+        return 0.5 * (self.x_nodes[:, 1:] + self.x_nodes[:, :-1])
+
+    def shock_at(self, t: float) -> tuple[float, float]:
+        """Tracked (Lagrangian shock position, shock pressure) interpolated to time t."""
+        return (float(np.interp(t, self.hist_t, self.hist_shock_h)),
+                float(np.interp(t, self.hist_t, self.hist_shock_p)))
+
+
+class _Stepper:
+    """Implicit SDIRK2 stepping of the staggered Lagrangian system on the active cells."""
+
+    def __init__(self, law, mach, friction, dh, c_quad, c_lin):
+        self.law, self.mach, self.cf, self.dh = law, mach, friction, dh
+        self.cq, self.cl = c_quad, c_lin
+        self.psi_min = law.psi_min
+
+    def _state(self, d, bpsi, a, z):
+        psi = bpsi + (a / self.dh) * d
+        p = self.law.pt_of_psi(psi)
+        dp = self.law.dpt_dpsi(psi)
+        comp = d < 0.0
+        q = np.where(comp, self.cq * d * d - self.cl * z * d, 0.0)
+        dq = np.where(comp, 2.0 * self.cq * d - self.cl * z, 0.0)
+        return psi, p, dp, q, dq
+
+    def _feasible_start(self, m, bpsi, a):
+        """Blend the guess m with a velocity field that shares the compression among cells in
+        proportion to their remaining compressibility, so that every psi stays above psi_min."""
+        d = np.diff(m)
+        psi = bpsi + (a / self.dh) * d
+        if np.all(psi > self.psi_min):
+            return m
+        cap = np.maximum(bpsi - self.psi_min, 0.0)
+        total = cap.sum() * self.dh / a
+        drop = m[0] - m[-1]
+        if total <= drop:
+            return None
+        d_f = -drop * cap / cap.sum()
+        m_f = m[0] + np.concatenate([[0.0], np.cumsum(d_f)])
+        psi_f = bpsi + (a / self.dh) * d_f
+        dpsi = psi - psi_f
+        with np.errstate(divide="ignore", invalid="ignore"):
+            lim = np.where(dpsi < 0.0, 0.9 * (psi_f - self.psi_min) / -dpsi, np.inf)
+        theta = min(1.0, float(lim.min()))
+        return m_f + theta * (m - m_f)
+
+    def stage(self, m0, bpsi, bm, a, tol, max_iter=30):
+        """Solve M = bm - a [(s_i - s_{i-1})/dh + c_f (p_{i-1} + p_i)/2], psi = bpsi + a dM/dh
+        for interior nodal M (m0: guess with boundary values set). Returns (M, psi, iterations)."""
+        m = self._feasible_start(m0.copy(), bpsi, a)
+        if m is None:
+            return None
+        r_dh, acf = a / self.dh, 0.5 * a * self.cf
+        n = m.size - 1
+        # the impedance in the linear viscosity is frozen at the starting guess: exact Newton
+        z = np.sqrt(-self.law.dpt_dpsi(bpsi + r_dh * np.diff(m)))
+        for it in range(1, max_iter + 1):
+            d = np.diff(m)
+            psi, p, dp, q, dq = self._state(d, bpsi, a, z)
+            s = p + q
+            ds = dp * r_dh + dq
+            dpd = dp * r_dh
+            res = m[1:n] - bm[1:n] + r_dh * (s[1:] - s[:-1]) + acf * (p[:-1] + p[1:])
+            ab = np.empty((3, n - 1))
+            ab[1] = 1.0 - r_dh * (ds[1:] + ds[:-1]) + acf * (dpd[:-1] - dpd[1:])
+            ab[0, 1:] = r_dh * ds[1:-1] + acf * dpd[1:-1]
+            ab[2, :-1] = r_dh * ds[1:-1] - acf * dpd[1:-1]
+            ab[0, 0] = ab[2, -1] = 0.0
+            delta = solve_banded((1, 1), ab, -res, check_finite=False)
+            step = np.zeros(n + 1)
+            step[1:n] = delta
+            dpsi = r_dh * np.diff(step)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                lim = np.where(dpsi < 0.0, 0.9 * (psi - self.psi_min) / -dpsi, np.inf)
+            lam = min(1.0, float(lim.min()))
+            m += lam * step
+            if lam == 1.0 and np.max(np.abs(delta)) < tol:
+                d = np.diff(m)
+                return m, bpsi + r_dh * d, it
+        return None
+
+    def step(self, psi, m, dt, tol, m_guess=None):
+        """One SDIRK2 step; returns (psi, M, newton iterations) or None if a stage failed.
+        ``m_guess``: predicted end-of-step velocities (e.g. extrapolated from the last step)."""
+        a = _GAMMA * dt
+        g1 = m if m_guess is None else m + _GAMMA * (m_guess - m)
+        s1 = self.stage(g1, psi, m, a, tol)
+        if s1 is None:
+            return None
+        m1, psi1, it1 = s1
+        c = (1.0 - _GAMMA) / _GAMMA
+        bpsi = psi + c * (psi1 - psi)
+        bm = m + c * (m1 - m)
+        bm[0], bm[-1] = m[0], m[-1]
+        g2 = m + (m1 - m) / _GAMMA
+        s2 = self.stage(g2, bpsi, bm, a, tol)
+        if s2 is None:
+            return None
+        m2, psi2, it2 = s2
+        return psi2, m2, it1 + it2
+
+
+def locate_shock(h_cells, p, t, dh, friction, c0=1.0):
+    """Leading shock in a captured profile: the steepest pressure drop at h >= c0 t (a shock into
+    the bed at rest is supersonic), the pressure just behind it (taken at the rear of the smeared
+    jump and carried forward along the e^{-c_f h} friction profile) and the Lagrangian position
+    where p falls to half that value. Returns (h_s, y); (nan, 0) if there is no front."""
+    n = p.size
+    j_lo = int(max(0.0, (0.95 * c0 * t) / dh - 20.0))
+    if j_lo >= n - 1:
+        return float("nan"), 0.0
+    drop = p[j_lo:-1] - p[j_lo + 1:]
+    k = int(np.argmax(drop))
+    dmax = drop[k]
+    if not dmax > 0.0:
+        return float("nan"), 0.0
+    pj = p[j_lo:-1]
+    smooth = drop[:k] < 0.05 * dmax + 2.0 * friction * np.abs(pj[:k]) * dh
+    rear = int(np.nonzero(smooth)[0][-1]) if np.any(smooth) else 0
+    jr = j_lo + max(rear - 1, 0)
+    y = p[jr]
+    hs = h_cells[j_lo + k]
+    for _ in range(3):
+        half = 0.5 * y
+        seg = p[jr:]
+        below = np.nonzero(seg < half)[0]
+        if below.size == 0:
+            break
+        j = jr + int(below[0])
+        if j == 0:
+            break
+        frac = (p[j - 1] - half) / (p[j - 1] - p[j])
+        hs = h_cells[j - 1] + frac * dh
+        y = p[jr] * math.exp(-friction * (hs - h_cells[jr]))
+    return float(hs), float(y)
+
+
+def solve_piston(law: CompactionLaw, mach_piston: float, t_end: float, *, friction: float = 1.0,
+                 n_cells: int = 2000, length: float | None = None, output_times=None,
+                 cfl: float = 1.0, dt_max: float | None = None, c_quad: float = 1.0,
+                 c_lin: float = 1.0, tol: float = 1e-10, buffer_cells: int = 96) -> ContinuumSolution:
+    """Impulsively started piston at constant Mach ``mach_piston`` into a bed at rest (dimensionless).
+
+    The tube h~ in [0, length] (default: 5% beyond the zero-friction shock, the fastest wave) is cut
+    into ``n_cells`` equal mass cells; the far end is rigid but is never reached by the disturbance.
+    The step is dt = cfl dh/Z(y) with Z(y) the impedance behind the current leading shock (>= the
+    sound speed ahead), capped by ``dt_max``; failed Newton solves halve it."""
+    if not (mach_piston > 0.0 and math.isfinite(mach_piston)):
+        raise ValueError(f"piston Mach number must be > 0, got {mach_piston}")
+    if not t_end > 0.0:
+        raise ValueError(f"t_end must be > 0, got {t_end}")
+    if friction < 0.0:
+        raise ValueError(f"friction must be >= 0, got {friction}")
+    if n_cells < 20:
+        raise ValueError(f"n_cells must be >= 20, got {n_cells}")
+    sw = zero_friction_shock(mach_piston, law)
+    c0 = float(np.sqrt(-law.dpt_dpsi(1.0)))
+    if length is None:
+        length = 1.05 * max(sw.speed, c0) * t_end + 1.0
+    dh = length / n_cells
+    h_nodes = np.linspace(0.0, length, n_cells + 1)
+    h_cells = 0.5 * (h_nodes[1:] + h_nodes[:-1])
+    if output_times is None:
+        output_times = np.linspace(0.0, t_end, 7)
+    out_t = np.unique(np.clip(np.asarray(output_times, float), 0.0, t_end))
+    dt_max = dt_max if dt_max is not None else math.inf
+    stepper = _Stepper(law, mach_piston, friction, dh, c_quad, c_lin)
+    m_tol = tol * max(mach_piston, 1e-6)
+
+    psi = np.ones(n_cells)
+    m = np.zeros(n_cells + 1)
+    m[0] = mach_piston
+    n_act = min(n_cells, buffer_cells)
+
+    rows = {"p": [], "psi": [], "M": [], "x": []}
+    hist_t, hist_h, hist_y, hist_pp = [0.0], [0.0], [sw.pressure], [sw.pressure]
+
+    def record(t):
+        p_full = np.zeros(n_cells)
+        p_full[:n_act] = law.pt_of_psi(psi[:n_act])
+        rows["p"].append(p_full)
+        rows["psi"].append(psi.copy())
+        rows["M"].append(m.copy())
+        rows["x"].append(mach_piston * t + np.concatenate([[0.0], np.cumsum(psi * dh)]))
+
+    t, i_out, n_steps, n_newton, n_retry = 0.0, 0, 0, 0, 0
+    while i_out < out_t.size and out_t[i_out] <= 0.0:
+        record(0.0)
+        i_out += 1
+    y_front = sw.pressure
+    dt_scale = 1.0
+    m_prev, dt_prev = None, 1.0
+    while i_out < out_t.size:
+        z_front = max(float(law.impedance(max(y_front, 0.0))), c0)
+        dt = min(cfl * dh / z_front * dt_scale, dt_max, out_t[i_out] - t)
+        guess = None
+        if m_prev is not None and m_prev.size == n_act + 1:
+            guess = m[:n_act + 1] + (dt / dt_prev) * (m[:n_act + 1] - m_prev)
+        res = stepper.step(psi[:n_act], m[:n_act + 1], dt, m_tol, guess)
+        if res is None:
+            dt_scale *= 0.5
+            n_retry += 1
+            if dt_scale < 1e-6:
+                raise RuntimeError(f"implicit step failed at t = {t:.6g}")
+            continue
+        dt_scale = min(1.0, dt_scale * 2.0)
+        m_prev, dt_prev = m[:n_act + 1].copy(), dt
+        psi[:n_act], m[:n_act + 1], its = res
+        t += dt
+        n_steps += 1
+        n_newton += its
+        if t >= out_t[i_out] - 1e-12 * max(1.0, t):
+            t = out_t[i_out]
+        # grow the active region ahead of the disturbance
+        moving = np.nonzero(np.abs(m[:n_act + 1]) > 1e-12 * mach_piston)[0]
+        front = int(moving[-1]) if moving.size else 0
+        if front + buffer_cells // 2 > n_act and n_act < n_cells:
+            n_act = min(n_cells, front + buffer_cells)
+        p_act = law.pt_of_psi(psi[:n_act])
+        hs, y = locate_shock(h_cells[:n_act], p_act, t, dh, friction, c0)
+        if math.isfinite(hs):
+            y_front = y
+        hist_t.append(t)
+        hist_h.append(hs)
+        hist_y.append(y)
+        hist_pp.append(float(p_act[0]) * math.exp(0.5 * friction * dh))
+        while i_out < out_t.size and t >= out_t[i_out]:
+            record(t)
+            i_out += 1
+    return ContinuumSolution(
+        law=law, mach_piston=mach_piston, friction=friction, h_nodes=h_nodes, times=out_t,
+        p=np.array(rows["p"]), psi=np.array(rows["psi"]), M=np.array(rows["M"]),
+        x_nodes=np.array(rows["x"]), hist_t=np.array(hist_t), hist_shock_h=np.array(hist_h),
+        hist_shock_p=np.array(hist_y), hist_piston_p=np.array(hist_pp), n_steps=n_steps,
+        n_newton=n_newton, stats={"retries": n_retry, "dh": dh, "length": length},
+    )

@@ -1,0 +1,261 @@
+"""Reader for LAMMPS/LIGGGHTS custom text dumps (``dump ... custom``), kept apart from the analyses.
+
+A dump file holds one or more frames, each introduced by ``ITEM: TIMESTEP`` (optionally preceded
+by ``ITEM: UNITS`` / ``ITEM: TIME``), then ``ITEM: NUMBER OF ATOMS``, ``ITEM: BOX BOUNDS`` and
+``ITEM: ATOMS <column names>`` followed by one row per atom. :func:`read_dump` returns every frame
+of one file as :class:`Frame` objects whose columns are float64 arrays sorted by atom id;
+:func:`iter_dumps` walks a set of files (``dumps/dump.*.txt``) in timestep order, holding only a
+few frames in memory. Parsing is done with numpy in float64 on purpose: MDAnalysis' LAMMPS dump
+reader converts to float32 and moves the box origin to zero, which loses the absolute z position
+of grains relative to the end plate. Malformed input raises :class:`DumpError` naming the file and
+line; non-finite values (``nan``, ``inf``) are read as such and reported by
+:meth:`Frame.has_nonfinite`.
+"""
+from __future__ import annotations
+
+import glob
+import gzip
+import heapq
+import os
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["DumpError", "Frame", "read_dump", "iter_dumps"]
+
+PathLike = str | os.PathLike
+
+
+class DumpError(ValueError):
+    """Malformed dump file; the message is one line naming the file and the line number."""
+
+    def __init__(self, path, line_no: int | None, message: str):
+        self.path = str(path)
+        self.line_no = line_no
+        where = self.path if line_no is None else f"{self.path}, line {line_no}"
+        super().__init__(f"{where}: {message}")
+
+
+@dataclass
+class Frame:
+    """One dump snapshot. ``columns`` maps dump column names (``x``, ``c_stress[3]``...) to float64 arrays."""
+
+    timestep: int
+    time_s: float | None
+    box: np.ndarray  # (3, 2): [[xlo, xhi], [ylo, yhi], [zlo, zhi]]
+    columns: dict[str, np.ndarray]
+    tilt: np.ndarray | None = None  # (xy, xz, yz) for triclinic boxes, whose ``box`` is the bounding box
+    boundary: tuple[str, ...] = ()  # e.g. ("ff", "ff", "ff")
+    source: str | None = None
+    line_no: int | None = None  # line of the frame's ITEM: TIMESTEP in ``source``
+    names: tuple[str, ...] = field(default=())  # column names in dump order
+
+    def __post_init__(self):
+        if not self.names:
+            self.names = tuple(self.columns)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        try:
+            return self.columns[name]
+        except KeyError:
+            raise KeyError(f"column {name!r} not in dump (has: {', '.join(self.names)})") from None
+
+    def __contains__(self, name: str) -> bool:
+        return name in self.columns
+
+    def get(self, name: str, default=None):
+        return self.columns.get(name, default)
+
+    @property
+    def n_atoms(self) -> int:
+        return len(next(iter(self.columns.values()))) if self.columns else 0
+
+    def has_nonfinite(self) -> bool:
+        """True if any column holds NaN or +-inf."""
+        return any(not np.isfinite(a).all() for a in self.columns.values())
+
+    def nonfinite_columns(self) -> list[str]:
+        return [k for k, a in self.columns.items() if not np.isfinite(a).all()]
+
+
+def _open_text(path: Path):
+    if path.suffix == ".gz":
+        return gzip.open(path, "rt", encoding="ascii", errors="replace")
+    return open(path, encoding="ascii", errors="replace")
+
+
+def _first_bad_row(lines: list[str], n_cols: int) -> tuple[int, str]:
+    """Index into ``lines`` and description of the first row that is not ``n_cols`` numbers."""
+    for k, line in enumerate(lines):
+        tokens = line.split()
+        if len(tokens) != n_cols:
+            return k, f"expected {n_cols} columns, got {len(tokens)}"
+        for t in tokens:
+            try:
+                float(t)
+            except ValueError:
+                return k, f"cannot parse {t!r} as a number"
+    return len(lines), "unreadable atom rows"
+
+
+def _parse(lines: list[str], path: str) -> list[Frame]:
+    frames: list[Frame] = []
+    n_lines = len(lines)
+    i = 0
+
+    def need(k: int, what: str) -> str:
+        if k >= n_lines:
+            raise DumpError(path, k, f"file ends before {what}")
+        return lines[k]
+
+    def number(k: int, what: str, kind=int):
+        text = need(k, what).strip()
+        try:
+            return kind(text)
+        except ValueError:
+            raise DumpError(path, k + 1, f"expected {what}, got {text[:40]!r}") from None
+
+    while i < n_lines:
+        if not lines[i].strip():
+            i += 1
+            continue
+        time_s = None
+        # Optional items that LAMMPS writes before TIMESTEP (dump_modify units/time yes).
+        while lines[i].strip() in ("ITEM: UNITS", "ITEM: TIME"):
+            if lines[i].strip() == "ITEM: UNITS":
+                need(i + 1, "the units value")
+            else:
+                time_s = number(i + 1, "the time value", float)
+            i += 2
+            need(i, "ITEM: TIMESTEP")
+        if not lines[i].startswith("ITEM: TIMESTEP"):
+            raise DumpError(path, i + 1, f"expected 'ITEM: TIMESTEP', got {lines[i].strip()[:40]!r}")
+        step_line = i + 1
+        timestep = number(i + 1, "a timestep")
+        i += 2
+        if not need(i, "ITEM: NUMBER OF ATOMS").startswith("ITEM: NUMBER OF ATOMS"):
+            raise DumpError(path, i + 1, f"expected 'ITEM: NUMBER OF ATOMS', got {lines[i].strip()[:40]!r}")
+        n_atoms = number(i + 1, "the number of atoms")
+        if n_atoms < 0:
+            raise DumpError(path, i + 2, f"negative number of atoms {n_atoms}")
+        i += 2
+        header = need(i, "ITEM: BOX BOUNDS")
+        if not header.startswith("ITEM: BOX BOUNDS"):
+            raise DumpError(path, i + 1, f"expected 'ITEM: BOX BOUNDS', got {header.strip()[:40]!r}")
+        flags = header.split()[3:]
+        triclinic = flags[:3] == ["xy", "xz", "yz"]
+        boundary = tuple(flags[3:] if triclinic else flags)
+        bounds = np.empty((3, 3 if triclinic else 2))
+        for d in range(3):
+            row = need(i + 1 + d, "the box bounds").split()
+            try:
+                bounds[d] = [float(t) for t in row]
+            except ValueError:
+                raise DumpError(path, i + 2 + d, f"expected {bounds.shape[1]} box bound numbers, got {' '.join(row)[:40]!r}") from None
+        i += 4
+        header = need(i, "ITEM: ATOMS")
+        if not header.startswith("ITEM: ATOMS"):
+            raise DumpError(path, i + 1, f"expected 'ITEM: ATOMS', got {header.strip()[:40]!r}")
+        names = header.split()[2:]
+        if not names or len(set(names)) != len(names):
+            raise DumpError(path, i + 1, "ITEM: ATOMS needs distinct column names")
+        i += 1
+        rows = lines[i:i + n_atoms]
+        if len(rows) < n_atoms:
+            raise DumpError(path, n_lines, f"file ends after {len(rows)} of {n_atoms} atom rows")
+        if n_atoms == 0:
+            data = np.empty((0, len(names)))
+        else:
+            try:
+                data = np.loadtxt(rows, dtype=np.float64, ndmin=2, comments=None)
+            except ValueError:
+                data = None
+            if data is None or data.shape != (n_atoms, len(names)):
+                k, why = _first_bad_row(rows, len(names))
+                raise DumpError(path, i + k + 1, why)
+        i += n_atoms
+        if "id" in names:
+            order = np.argsort(data[:, names.index("id")], kind="stable")
+            data = data[order]
+        columns = {name: np.ascontiguousarray(data[:, c]) for c, name in enumerate(names)}
+        frames.append(Frame(
+            timestep=timestep, time_s=time_s, box=np.ascontiguousarray(bounds[:, :2]), columns=columns,
+            tilt=bounds[:, 2].copy() if triclinic else None, boundary=boundary, source=path,
+            line_no=step_line, names=tuple(names),
+        ))
+    return frames
+
+
+def read_dump(path: PathLike) -> list[Frame]:
+    """All frames of one dump file (plain or ``.gz``), in file order."""
+    p = Path(path)
+    with _open_text(p) as fh:
+        lines = fh.read().splitlines()
+    frames = _parse(lines, str(p))
+    if not frames:
+        raise DumpError(p, None, "no 'ITEM: TIMESTEP' found (empty dump)")
+    return frames
+
+
+def _expand(paths_or_glob) -> list[Path]:
+    if isinstance(paths_or_glob, (str, os.PathLike)):
+        items = [paths_or_glob]
+    else:
+        items = list(paths_or_glob)
+    out: list[Path] = []
+    for item in items:
+        s = os.fspath(item)
+        if any(ch in s for ch in "*?[") and not os.path.exists(s):
+            matches = sorted(glob.glob(s))
+            if not matches:
+                raise FileNotFoundError(f"no dump files match {s!r}")
+            out.extend(Path(m) for m in matches)
+        else:
+            out.append(Path(s))
+    return out
+
+
+def _first_timestep(path: Path) -> int:
+    with _open_text(path) as fh:
+        for k, line in enumerate(fh, start=1):
+            if line.startswith("ITEM: TIMESTEP"):
+                nxt = fh.readline()
+                try:
+                    return int(nxt)
+                except ValueError:
+                    raise DumpError(path, k + 1, f"expected a timestep, got {nxt.strip()[:40]!r}") from None
+    raise DumpError(path, None, "no 'ITEM: TIMESTEP' found (empty dump)")
+
+
+def iter_dumps(paths_or_glob: PathLike | Iterable[PathLike], lazy: bool = True) -> Iterator[Frame]:
+    """Frames of several dump files in timestep order (stable for equal timesteps).
+
+    ``paths_or_glob`` is a path, a glob pattern (``"dumps/dump.*.txt"``) or an iterable of either.
+    With ``lazy`` (default) files are ordered by their first timestep and a file is read only when
+    that timestep is due, so a directory of one-frame files streams with one frame in memory. This
+    assumes each file starts with its earliest frame, as LAMMPS writes them; a frame that would
+    come out of order raises DumpError. ``lazy=False`` reads every file first and sorts all frames.
+    """
+    paths = _expand(paths_or_glob)
+    if not lazy:
+        frames = [(fr.timestep, k, j, fr) for k, p in enumerate(paths) for j, fr in enumerate(read_dump(p))]
+        frames.sort(key=lambda t: t[:3])
+        yield from (t[3] for t in frames)
+        return
+    pending = sorted(((_first_timestep(p), k, p) for k, p in enumerate(paths)), reverse=True)
+    heap: list[tuple[int, int, int, Frame]] = []  # (timestep, file order, frame order, frame)
+    last_step: int | None = None
+    while pending or heap:
+        # Load every file that could hold a frame no later than the earliest one already loaded.
+        while pending and (not heap or pending[-1][0] <= heap[0][0]):
+            _, k, p = pending.pop()
+            for j, fr in enumerate(read_dump(p)):
+                if last_step is not None and fr.timestep < last_step:
+                    raise DumpError(p, fr.line_no, f"timestep {fr.timestep} comes after already yielded "
+                                    f"timestep {last_step}; use iter_dumps(..., lazy=False)")
+                heapq.heappush(heap, (fr.timestep, k, j, fr))
+        frame = heapq.heappop(heap)[3]
+        last_step = frame.timestep
+        yield frame

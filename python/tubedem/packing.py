@@ -1,0 +1,124 @@
+"""Pour-and-shrink packings (Borg & Vogler, seeds/001 section 2) between the LIGGGHTS stages.
+
+The pour itself runs in LIGGGHTS (inputs/in.pour); this module sizes it, then takes the poured bed,
+shrinks every radius by one factor with the centres held fixed until the bed between the end plate
+and a lid on its top reaches the target solid fraction phi0, gives every grain a random velocity of
+fixed magnitude for the perturbation stage (inputs/in.perturb), and writes LIGGGHTS data files.
+The perturbation lasts a set number of mean free paths, lambda = 1/(sqrt(2) pi d^2 n).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy.optimize import brentq
+
+# Solid fraction of a frictionless, damped pour of monodisperse spheres in a tube of about ten
+# diameters, measured here with inputs/in.pour (0.603 at D = 10 d); only used to size the pour.
+POURED_SOLID_FRACTION_ESTIMATE = 0.60
+
+
+class PackingError(ValueError):
+    """A packing target that cannot be reached; one line naming the key and the reachable range."""
+
+
+def sphere_volume(r):
+    return 4.0 / 3.0 * math.pi * np.asarray(r, float) ** 3
+
+
+def particle_count(solid_fraction: float, area_m2: float, length_m: float, diameter_m: float) -> int:
+    """Number of grains of diameter d filling length L of a section at solid fraction phi."""
+    return max(1, int(round(solid_fraction * area_m2 * length_m / float(sphere_volume(0.5 * diameter_m)))))
+
+
+def pour_radius_m(radius_m: float, solid_fraction: float) -> float:
+    """Radius to pour with so that shrinking to phi0 lands close to the requested radius."""
+    return radius_m * (POURED_SOLID_FRACTION_ESTIMATE / solid_fraction) ** (1.0 / 3.0)
+
+
+def mean_free_path_m(number_density_m3: float, diameter_m: float) -> float:
+    """Hard-sphere mean free path 1/(sqrt(2) pi d^2 n)."""
+    return 1.0 / (math.sqrt(2.0) * math.pi * diameter_m**2 * number_density_m3)
+
+
+def bed_solid_fraction(z, r, area_m2: float, z_bottom: float = 0.0) -> float:
+    """Solid fraction between the end plate and a lid touching the highest grain."""
+    top = float(np.max(np.asarray(z) + np.asarray(r)))
+    return float(np.sum(sphere_volume(r)) / (area_m2 * (top - z_bottom)))
+
+
+@dataclass
+class Shrink:
+    factor: float            # new radius / old radius
+    radius: np.ndarray       # new radii, m
+    solid_fraction: float    # achieved phi0
+    lid_z_m: float           # height of the lid touching the highest grain
+    poured_solid_fraction: float
+
+
+def shrink_to_solid_fraction(z, r, area_m2: float, target: float) -> Shrink:
+    """Shrink all radii by one factor, centres fixed, so the bed holds solid fraction ``target``."""
+    z = np.asarray(z, float)
+    r = np.asarray(r, float)
+    poured = bed_solid_fraction(z, r, area_m2)
+    if not 0.0 < target <= poured:
+        raise PackingError(f"scene key bed.solid_fraction = {target:g}: the poured bed reaches {poured:.4f}; "
+                           f"allowed for this pour: 0 < phi0 <= {poured:.4f}")
+    if target == poured:
+        return Shrink(1.0, r.copy(), poured, float(np.max(z + r)), poured)
+    s = brentq(lambda s: bed_solid_fraction(z, s * r, area_m2) - target, 1e-3, 1.0, xtol=1e-14, rtol=1e-14)
+    rs = s * r
+    return Shrink(s, rs, bed_solid_fraction(z, rs, area_m2), float(np.max(z + rs)), poured)
+
+
+def random_velocities(n: int, speed_m_s: float, rng: np.random.Generator) -> np.ndarray:
+    """n velocities of magnitude ``speed_m_s`` in isotropically random directions."""
+    v = rng.normal(size=(n, 3))
+    v /= np.linalg.norm(v, axis=1)[:, None]
+    return speed_m_s * v
+
+
+def max_overlap_over_radius(x, y, z, r) -> float:
+    """Largest grain-grain overlap divided by the smaller radius (0 when no grains touch)."""
+    from scipy.spatial import cKDTree
+
+    pts = np.column_stack([x, y, z])
+    r = np.asarray(r, float)
+    pairs = cKDTree(pts).query_pairs(2.0 * float(r.max()), output_type="ndarray")
+    if len(pairs) == 0:
+        return 0.0
+    i, j = pairs[:, 0], pairs[:, 1]
+    dist = np.linalg.norm(pts[i] - pts[j], axis=1)
+    ov = (r[i] + r[j] - dist) / np.minimum(r[i], r[j])
+    return float(max(0.0, ov.max()))
+
+
+def write_data(path: str | Path, ids, types, x, y, z, r, density_kg_m3: float, box, v=None,
+               n_types: int = 3, title: str = "tubedem packing") -> Path:
+    """A LIGGGHTS ``read_data`` file for atom_style granular (diameter, density, x, y, z)."""
+    ids = np.asarray(ids, int)
+    order = np.argsort(ids)
+    p = Path(path)
+    with open(p, "w") as fh:
+        fh.write(f"{title}\n\n{len(ids)} atoms\n{n_types} atom types\n\n")
+        for (lo, hi), ax in zip(box, "xyz"):
+            fh.write(f"{lo:.12e} {hi:.12e} {ax}lo {ax}hi\n")
+        fh.write("\nAtoms\n\n")
+        for k in order:
+            fh.write(f"{ids[k]} {int(types[k])} {2 * r[k]:.12e} {density_kg_m3:.9g} {x[k]:.12e} {y[k]:.12e} {z[k]:.12e}\n")
+        if v is not None:
+            fh.write("\nVelocities\n\n")
+            for k in order:
+                fh.write(f"{ids[k]} {v[k, 0]:.12e} {v[k, 1]:.12e} {v[k, 2]:.12e} 0 0 0\n")
+    return p
+
+
+def next_prime(n: int) -> int:
+    """Smallest prime >= max(n, 10007): LIGGGHTS insists on prime seeds above 10000."""
+    n = max(int(n), 10007)
+    while True:
+        if n % 2 and all(n % k for k in range(3, int(n**0.5) + 1, 2)):
+            return n
+        n += 1

@@ -1,0 +1,218 @@
+"""Scene files: the TOML schema of one piston-compaction experiment, its defaults and validation.
+
+This is the only module that knows the TOML keys. A scene is validated completely before anything
+runs; every user mistake becomes a :class:`SceneError` whose message is one line naming the key and
+what is allowed, which the command line turns into exit status 2. Units are SI and are part of the
+key names (``_m``, ``_pa``, ``_m_s``, ``_kg_m3``); dimensionless keys say so in their doc.
+"""
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+REQUIRED = object()
+
+
+class SceneError(ValueError):
+    """A scene that cannot run; the message is one line, naming the key and what is allowed."""
+
+
+@dataclass(frozen=True)
+class Key:
+    section: str
+    name: str
+    type: type
+    default: Any
+    doc: str
+    unit: str = "-"
+    lo: float | None = None          # inclusive lower bound
+    hi: float | None = None          # inclusive upper bound
+    lo_open: bool = False            # lower bound exclusive
+    hi_open: bool = False            # upper bound exclusive
+    choices: tuple = ()
+
+    @property
+    def path(self) -> str:
+        return f"{self.section}.{self.name}"
+
+    def allowed(self) -> str:
+        if self.choices:
+            return "one of " + ", ".join(repr(c) for c in self.choices)
+        tname = {float: "a number", int: "an integer", str: "a string", bool: "true or false"}[self.type]
+        parts = []
+        if self.lo is not None:
+            parts.append(f"{'>' if self.lo_open else '>='} {self.lo:g}")
+        if self.hi is not None:
+            parts.append(f"{'<' if self.hi_open else '<='} {self.hi:g}")
+        unit = "" if self.unit == "-" else f" in {self.unit}"
+        return tname + unit + (" " + " and ".join(parts) if parts else "")
+
+
+# Every key a scene may hold. Material defaults are soda-lime glass: density 2500 kg/m^3,
+# Young's modulus 63 GPa, Poisson's ratio 0.22 (typical handbook values, e.g. CRC Handbook /
+# manufacturers' data for soda-lime glass beads).
+SCHEMA: tuple[Key, ...] = (
+    Key("scene", "name", str, "scene", "Short name, used in titles and file names."),
+    Key("scene", "description", str, "", "One line saying what the scene is for."),
+    Key("scene", "seed", int, 32452867, "Random seed of the packing; LIGGGHTS wants a prime above 10000, the nearest one is used.", lo=1),
+
+    Key("material", "density_kg_m3", float, 2500.0, "Grain density.", "kg/m^3", lo=0, lo_open=True),
+    Key("material", "youngs_modulus_pa", float, 63e9, "Grain Young's modulus (LIGGGHTS floor 5e6 Pa).", "Pa", lo=5e6),
+    Key("material", "poisson_ratio", float, 0.22, "Grain Poisson's ratio.", lo=0, hi=0.5, hi_open=True),
+    Key("material", "restitution", float, 0.5, "Normal coefficient of restitution of every contact of the piston stage.", lo=0, hi=1, lo_open=True),
+
+    Key("friction", "particle", float, REQUIRED, "Grain-grain Coulomb friction coefficient mu_p.", lo=0, hi=10),
+    Key("friction", "tube_wall", float, REQUIRED, "Grain-tube wall friction coefficient mu_w.", lo=0, hi=10),
+    Key("friction", "piston", float, 0.0, "Grain-piston friction coefficient.", lo=0, hi=10),
+    Key("friction", "end_plate", float, 0.0, "Grain-end plate friction coefficient.", lo=0, hi=10),
+
+    Key("tube", "diameter_m", float, REQUIRED, "Inner diameter of the circular tube.", "m", lo=0, lo_open=True),
+
+    Key("bed", "particle_diameter_m", float, REQUIRED, "Grain diameter in the piston stage (after shrinking).", "m", lo=0, lo_open=True),
+    Key("bed", "length_m", float, REQUIRED, "Bed length at the target solid fraction (end plate to piston).", "m", lo=0, lo_open=True),
+    Key("bed", "solid_fraction", float, REQUIRED, "Target solid fraction phi0 of the bed after pour-and-shrink.", lo=0.05, hi=0.74, lo_open=True),
+
+    Key("pour", "youngs_modulus_pa", float, 5e6, "Grain modulus while pouring (only the geometry of the poured bed is kept).", "Pa", lo=5e6),
+    Key("pour", "restitution", float, 0.3, "Restitution while pouring (strong damping settles the bed fast).", lo=0, hi=1, lo_open=True),
+    Key("pour", "friction", float, 0.0, "Grain and wall friction while pouring (Borg & Vogler pour frictionless).", lo=0, hi=10),
+    Key("pour", "gravity_m_s2", float, 9.81, "Gravity while pouring, along -z.", "m/s^2", lo=0, lo_open=True),
+    Key("pour", "rest_speed_m_s", float, 0.002, "The bed is at rest when the rms grain speed falls below this.", "m/s", lo=0, lo_open=True),
+    Key("pour", "max_time_s", float, 2.0, "Give up pouring (error) after this much simulated time.", "s", lo=0, lo_open=True),
+
+    Key("perturb", "speed_m_s", float, 0.1, "Speed of the random velocity given to every grain after shrinking.", "m/s", lo=0),
+    Key("perturb", "mean_free_paths", float, 2.0, "Perturbation time in mean free paths travelled at that speed (Borg & Vogler: 2).", lo=0),
+
+    Key("piston", "speed_m_s", float, REQUIRED, "Constant piston speed (into the bed, along -z).", "m/s", lo=0, lo_open=True),
+    Key("piston", "stroke_m", float, REQUIRED, "Piston travel during the piston stage.", "m", lo=0, lo_open=True),
+
+    Key("numerics", "dt_fraction_rayleigh", float, 0.15, "Time step as a fraction of the Rayleigh time of the smallest grain.", lo=0, hi=0.35, lo_open=True),
+    Key("numerics", "processes", int, 0, "MPI processes for LIGGGHTS (0: one per core, at most 2 for small beds).", lo=0, hi=256),
+
+    Key("output", "frames", int, 20, "Number of dumped frames of the piston stage (evenly spaced, plus the first).", lo=1, hi=100000),
+    Key("output", "slice_width_m", float, 0.0, "Width of the averaging slices along z (0: one particle diameter).", "m", lo=0),
+    Key("output", "fit_exclude_piston_m", float, 0.0, "Length next to the piston left out of the friction-length fit (0: two diameters).", "m", lo=0),
+    Key("output", "fit_exclude_end_m", float, 0.0, "Length next to the end plate left out of the fit (0: two diameters).", "m", lo=0),
+    Key("output", "fit_frames", int, 3, "Number of last frames whose profiles are averaged for the fit.", lo=1, hi=100000),
+)
+
+_BY_SECTION: dict[str, dict[str, Key]] = {}
+for _k in SCHEMA:
+    _BY_SECTION.setdefault(_k.section, {})[_k.name] = _k
+
+
+@dataclass
+class Scene:
+    """A validated scene: ``scene["tube.diameter_m"]`` or ``scene.get("tube", "diameter_m")``."""
+
+    values: dict[str, Any]
+    source: str = ""
+    text: str = field(default="", repr=False)
+
+    def __getitem__(self, path: str) -> Any:
+        return self.values[path]
+
+    def get(self, section: str, name: str) -> Any:
+        return self.values[f"{section}.{name}"]
+
+    # derived quantities used by several stages
+    @property
+    def particle_radius_m(self) -> float:
+        return 0.5 * self.values["bed.particle_diameter_m"]
+
+    @property
+    def slice_width_m(self) -> float:
+        w = self.values["output.slice_width_m"]
+        return w if w > 0 else self.values["bed.particle_diameter_m"]
+
+    def as_flat_dict(self) -> dict[str, Any]:
+        return dict(self.values)
+
+
+def _check_value(key: Key, value: Any) -> Any:
+    if key.type is float and isinstance(value, int) and not isinstance(value, bool):
+        value = float(value)
+    if key.type is bool and not isinstance(value, bool) or \
+       key.type is not bool and (isinstance(value, bool) or not isinstance(value, key.type)):
+        raise SceneError(f"scene key {key.path} = {value!r}: must be {key.allowed()}")
+    if key.type in (int, float):
+        if isinstance(value, float) and not math.isfinite(value):
+            raise SceneError(f"scene key {key.path} = {value!r}: must be {key.allowed()}")
+        bad = ((key.lo is not None and (value < key.lo or (key.lo_open and value == key.lo)))
+               or (key.hi is not None and (value > key.hi or (key.hi_open and value == key.hi))))
+        if bad:
+            raise SceneError(f"scene key {key.path} = {value!r}: must be {key.allowed()}")
+    if key.choices and value not in key.choices:
+        raise SceneError(f"scene key {key.path} = {value!r}: must be {key.allowed()}")
+    return value
+
+
+def _close_matches(name: str, options) -> str:
+    import difflib
+    m = difflib.get_close_matches(name, list(options), n=1)
+    return f" (did you mean {m[0]!r}?)" if m else ""
+
+
+def from_dict(data: dict, source: str = "", text: str = "") -> Scene:
+    """Validate a parsed TOML document and fill in defaults."""
+    values: dict[str, Any] = {}
+    for section, body in data.items():
+        if section not in _BY_SECTION:
+            raise SceneError(f"scene section [{section}] is unknown{_close_matches(section, _BY_SECTION)}; "
+                             f"allowed sections: {', '.join(_BY_SECTION)}")
+        if not isinstance(body, dict):
+            raise SceneError(f"scene key {section} must be a [{section}] table, not a value")
+        for name, value in body.items():
+            keys = _BY_SECTION[section]
+            if name not in keys:
+                raise SceneError(f"scene key {section}.{name} is unknown{_close_matches(name, keys)}; "
+                                 f"allowed in [{section}]: {', '.join(keys)}")
+            values[f"{section}.{name}"] = _check_value(keys[name], value)
+    for key in SCHEMA:
+        if key.path not in values:
+            if key.default is REQUIRED:
+                raise SceneError(f"scene key {key.path} is missing: it is required, {key.allowed()}")
+            values[key.path] = key.default
+    scene = Scene(values, source=source, text=text)
+    _check_consistency(scene)
+    return scene
+
+
+def _check_consistency(s: Scene) -> None:
+    d = s["bed.particle_diameter_m"]
+    if s["tube.diameter_m"] < 2.0 * d:
+        raise SceneError(f"scene key tube.diameter_m = {s['tube.diameter_m']:g}: must be at least two particle "
+                         f"diameters (>= {2 * d:g} m for bed.particle_diameter_m = {d:g})")
+    if s["bed.length_m"] < 2.0 * d:
+        raise SceneError(f"scene key bed.length_m = {s['bed.length_m']:g}: must be at least two particle diameters (>= {2 * d:g} m)")
+    if s["piston.stroke_m"] >= s["bed.length_m"]:
+        raise SceneError(f"scene key piston.stroke_m = {s['piston.stroke_m']:g}: must be shorter than bed.length_m = {s['bed.length_m']:g}")
+    if s["output.slice_width_m"] > 0.5 * s["bed.length_m"]:
+        raise SceneError(f"scene key output.slice_width_m = {s['output.slice_width_m']:g}: must be at most half of bed.length_m")
+
+
+def load(path: str | Path) -> Scene:
+    """Read and validate a scene file; every failure is a one-line :class:`SceneError`."""
+    p = Path(path)
+    try:
+        text = p.read_text()
+    except FileNotFoundError:
+        raise SceneError(f"scene file {p}: not found") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SceneError(f"scene file {p}: cannot be read ({exc.__class__.__name__})") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise SceneError(f"scene file {p}: not valid TOML ({exc})") from None
+    return from_dict(data, source=str(p), text=text)
+
+
+def schema_markdown() -> str:
+    """The schema as a markdown table (for the README)."""
+    rows = ["| key | type | unit | default | allowed | meaning |", "|---|---|---|---|---|---|"]
+    for k in SCHEMA:
+        default = "required" if k.default is REQUIRED else repr(k.default)
+        rows.append(f"| `{k.path}` | {k.type.__name__} | {k.unit} | {default} | {k.allowed()} | {k.doc} |")
+    return "\n".join(rows)

@@ -1,0 +1,352 @@
+"""Slice averages along the tube axis: solid fraction, stresses, wall tractions and velocity versus z.
+
+This is the averaging across the section of Borg & Vogler (seeds/001 in /work/shared/seeds,
+section 3, eq. 2), which integrates a mesoscale field over a column parallel to the compaction
+front so that the grain-scale result can be compared with a one-dimensional theory; here the column
+is a slab z_lo <= z <= z_hi of the tube. Each grain enters a slab with the fraction of its volume
+that lies inside it (exact spherical-cap geometry), so slab stresses are -sum_i w_is S_i / V_slab
+with S_i the per-atom stress*volume of LIGGGHTS ``compute stress/atom`` (sign flipped to make
+compression positive) and V_slab = A dz; wall tractions are the wall forces on grains whose centre
+lies in the slab divided by the wall area P dz. Analyses follow the MDAnalysis ``AnalysisBase``
+pattern (:class:`FrameAnalysis`: ``run`` -> ``_prepare``, ``_single_frame`` per frame,
+``_conclude``, ``results``). Everything is SI.
+"""
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+from collections.abc import Iterable
+from pathlib import Path
+
+import numpy as np
+
+from .dumps import Frame, iter_dumps
+from .geometry import CircularSection
+
+__all__ = [
+    "CSV_COLUMNS",
+    "FrameAnalysis",
+    "Results",
+    "SliceAverager",
+    "SliceResults",
+    "slab_overlaps",
+    "slab_weights",
+    "sphere_slab_volume",
+    "total_virial_stress",
+    "write_profiles_csv",
+]
+
+CSV_COLUMNS = (
+    "step", "time_s", "z_m", "solid_fraction", "sigma_zz_pa", "sigma_rr_pa", "pressure_pa",
+    "wall_normal_pa", "wall_shear_pa", "vz_m_s", "count",
+)
+
+
+# --------------------------------------------------------------------------- geometry of slabs
+
+def sphere_slab_volume(zc, r, z_lo, z_hi):
+    """Volume of the part of a sphere (centre height ``zc``, radius ``r``) with z_lo <= z <= z_hi.
+
+    All arguments broadcast. Integrates the disc area pi (r^2 - (z - zc)^2) between the slab
+    planes clipped to the sphere, which gives pi h (r^2 - (u^2 + u v + v^2)/3) with u, v the clipped
+    plane offsets from the centre and h = v - u: exact for spheres fully inside, partly inside
+    or outside the slab, and well conditioned for slabs much thinner than the sphere.
+    """
+    zc, r, z_lo, z_hi = (np.asarray(a, dtype=np.float64) for a in (zc, r, z_lo, z_hi))
+    u = np.clip(z_lo - zc, -r, r)
+    v = np.clip(z_hi - zc, -r, r)
+    h = np.maximum(v - u, 0.0)
+    return np.pi * h * np.maximum(r * r - (u * u + u * v + v * v) / 3.0, 0.0)
+
+
+def _check_edges(edges_m) -> np.ndarray:
+    edges = np.asarray(edges_m, dtype=np.float64)
+    if edges.ndim != 1 or edges.size < 2:
+        raise ValueError("slice edges must be a 1-D array of at least two heights")
+    if not np.all(np.isfinite(edges)) or not np.all(np.diff(edges) > 0):
+        raise ValueError("slice edges must be finite and strictly increasing")
+    return edges
+
+
+def _check_radii(r: np.ndarray) -> None:
+    if np.any(r <= 0):
+        raise ValueError("particle radii must be positive")
+
+
+def slab_overlaps(zc, r, edges_m):
+    """Sparse sphere-slab overlaps: arrays ``(particle, slice, volume_m3)``, one entry per pair.
+
+    Only the slices a sphere's diameter spans are visited (a loop over the largest number of
+    slices any sphere spans, vectorised over particles), so memory and time scale with
+    n_particles x (2r/dz + 1), not with n_particles x n_slices. Parts of spheres outside
+    ``[edges_m[0], edges_m[-1]]`` are not counted; particles with non-finite z are skipped.
+    """
+    zc = np.asarray(zc, dtype=np.float64).ravel()
+    r = np.broadcast_to(np.asarray(r, dtype=np.float64), zc.shape)
+    edges = _check_edges(edges_m)
+    n_slices = edges.size - 1
+    first = np.maximum(np.searchsorted(edges, zc - r, side="right") - 1, 0)
+    last = np.minimum(np.searchsorted(edges, zc + r, side="left") - 1, n_slices - 1)
+    span = np.where(np.isfinite(zc) & np.isfinite(r), last - first + 1, 0)
+    idx, sl, vol = [], [], []
+    for k in range(int(span.max(initial=0))):
+        i = np.flatnonzero(span > k)
+        s = first[i] + k
+        idx.append(i)
+        sl.append(s)
+        vol.append(sphere_slab_volume(zc[i], r[i], edges[s], edges[s + 1]))
+    if not idx:
+        return np.empty(0, np.intp), np.empty(0, np.intp), np.empty(0)
+    return np.concatenate(idx), np.concatenate(sl), np.concatenate(vol)
+
+
+def slab_weights(zc, r, edges_m) -> np.ndarray:
+    """Dense (n_particles, n_slices) volume fractions of each sphere in each slice.
+
+    Rows sum to 1 for spheres lying wholly inside the slicing range. Meant for small inputs and
+    tests; :class:`SliceAverager` uses the sparse :func:`slab_overlaps` directly.
+    """
+    zc = np.asarray(zc, dtype=np.float64).ravel()
+    r = np.broadcast_to(np.asarray(r, dtype=np.float64), zc.shape)
+    _check_radii(r)
+    edges = _check_edges(edges_m)
+    i, s, v = slab_overlaps(zc, r, edges)
+    w = np.zeros((zc.size, edges.size - 1))
+    w[i, s] = v / (4.0 / 3.0 * np.pi * r[i] ** 3)
+    return w
+
+
+def total_virial_stress(frame: Frame, volume_m3: float, stress: str = "c_stress") -> np.ndarray:
+    """Compressive-positive 3x3 stress of the whole frame, -sum_i S_i / volume_m3, from stress/atom."""
+    s = [frame[f"{stress}[{k}]"].sum() for k in range(1, 7)]  # xx yy zz xy xz yz
+    tensor = np.array([[s[0], s[3], s[4]], [s[3], s[1], s[5]], [s[4], s[5], s[2]]])
+    return -tensor / volume_m3
+
+
+# --------------------------------------------------------------------------- analysis framework
+
+class Results(dict):
+    """dict with attribute access, as MDAnalysis' ``Results``."""
+
+    def __getattr__(self, key):
+        try:
+            return self[key]
+        except KeyError:
+            raise AttributeError(key) from None
+
+    def __setattr__(self, key, value):
+        self[key] = value
+
+    def __delattr__(self, key):
+        try:
+            del self[key]
+        except KeyError:
+            raise AttributeError(key) from None
+
+    def __dir__(self):
+        return list(super().__dir__()) + [str(k) for k in self]
+
+
+class FrameAnalysis:
+    """Base class of per-frame analyses over :class:`~tubedem.dumps.Frame` sequences.
+
+    Subclasses implement ``_single_frame(frame)`` and usually ``_prepare()`` and ``_conclude()``;
+    ``run`` resets ``results`` (a :class:`Results`) and ``n_frames`` first, so runs do not add up.
+    """
+
+    results_class = Results
+
+    def __init__(self):
+        self.results = self.results_class()
+        self.n_frames = 0
+
+    def run(self, frames: Iterable[Frame] | Frame | str | os.PathLike):
+        """Analyse ``frames``: an iterable of frames, one frame, or a dump path/glob (read with iter_dumps)."""
+        if isinstance(frames, Frame):
+            frames = [frames]
+        elif isinstance(frames, (str, os.PathLike)):
+            frames = iter_dumps(frames)
+        self.results = self.results_class()
+        self.n_frames = 0
+        self._prepare()
+        for frame in frames:
+            self._single_frame(frame)
+            self.n_frames += 1
+        self._conclude()
+        return self
+
+    def _prepare(self):
+        pass
+
+    def _single_frame(self, frame: Frame):
+        raise NotImplementedError
+
+    def _conclude(self):
+        pass
+
+
+class SliceResults(Results):
+    """Results of :class:`SliceAverager`; ``to_rows`` flattens them to one row per frame and slice."""
+
+    def to_rows(self, time_per_step_s: float | None = None) -> list[tuple]:
+        """Rows in :data:`CSV_COLUMNS` order; time is step*time_per_step_s if given, else ``times``."""
+        steps = np.asarray(self.timesteps)
+        times = steps * time_per_step_s if time_per_step_s is not None else np.asarray(self.times)
+        fields = [self[k] for k in CSV_COLUMNS[3:-1]]
+        counts = self.count
+        rows = []
+        for f, (step, t) in enumerate(zip(steps.tolist(), times.tolist())):
+            per_slice = [a[f].tolist() for a in fields]
+            for s, z in enumerate(self.z_centres_m.tolist()):
+                rows.append((step, t, z, *(a[s] for a in per_slice), int(counts[f, s])))
+        return rows
+
+
+class SliceAverager(FrameAnalysis):
+    """Per-slice averages along z for a tube of cross-section ``section``, slices ``edges_m``.
+
+    For every frame and slice s (thickness dz_s, volume V_s = A dz_s, wall area P dz_s):
+
+    * ``solid_fraction``: sum of sphere-slab volumes / V_s;
+    * ``sigma_zz_pa``, ``sigma_rr_pa``, ``pressure_pa``: -sum_i w_is S_i / V_s for the zz
+      component, the radial projection n.S.n (n the outward unit normal at the grain's (x, y)) and
+      (S_xx + S_yy + S_zz)/3, with w_is the volume fraction of grain i in s (compression positive);
+    * ``wall_normal_pa`` = sum -(F_wall . n) / (P dz_s) and ``wall_shear_pa`` = sum F_wall,z / (P dz_s)
+      over grains whose centre is in s (shear positive when the wall pushes grains toward +z);
+    * ``vz_m_s``: volume-fraction weighted mean axial velocity (NaN in empty slices);
+    * ``count``: grains with centre in s (slices are [lo, hi), the top one closed).
+
+    Results are (n_frames, n_slices) arrays plus ``timesteps``, ``times`` (s; from the dump's
+    TIME item, else step*time_per_step_s, else NaN), ``z_centres_m``, ``edges_m``, ``dz_m``.
+    Quantities whose dump columns are missing (no ``stress`` or ``wall_force`` compute, no vz)
+    are NaN; x, y, z and radius are required.
+    """
+
+    results_class = SliceResults
+
+    def __init__(self, section: CircularSection, edges_m, *, stress: str = "c_stress",
+                 wall_force: str = "f_force_tube", time_per_step_s: float | None = None):
+        super().__init__()
+        self.section = section
+        self.edges_m = _check_edges(edges_m)
+        self.stress = stress
+        self.wall_force = wall_force
+        self.time_per_step_s = time_per_step_s
+
+    @property
+    def n_slices(self) -> int:
+        return self.edges_m.size - 1
+
+    def _prepare(self):
+        self._dz = np.diff(self.edges_m)
+        self._v_slice = self.section.area_m2 * self._dz
+        self._a_wall = self.section.perimeter_m * self._dz
+        self._acc = {k: [] for k in CSV_COLUMNS[3:]}
+        self._steps: list[int] = []
+        self._times: list[float] = []
+
+    def _single_frame(self, frame: Frame):
+        m = self.n_slices
+        for name in ("x", "y", "z", "radius"):
+            if name not in frame:
+                raise ValueError(f"dump frame at step {frame.timestep} lacks the {name!r} column")
+        x, y, z, r = frame["x"], frame["y"], frame["z"], frame["radius"]
+        _check_radii(r)
+        nan = np.full(m, np.nan)
+
+        i, s, vol = slab_overlaps(z, r, self.edges_m)
+        w = vol / (4.0 / 3.0 * np.pi * r[i] ** 3)
+        solid_vol = np.bincount(s, vol, minlength=m)
+        out = {"solid_fraction": solid_vol / self._v_slice}
+
+        nx, ny = self.section.outward_normal(x, y)
+        st = {k: frame.get(f"{self.stress}[{k}]") for k in range(1, 7)}
+
+        def slab_stress(per_atom):
+            return -np.bincount(s, w * per_atom[i], minlength=m) / self._v_slice
+
+        def have(*ks):
+            return all(st[k] is not None for k in ks)
+
+        out["sigma_zz_pa"] = slab_stress(st[3]) if have(3) else nan
+        out["sigma_rr_pa"] = (slab_stress(nx * nx * st[1] + ny * ny * st[2] + 2.0 * nx * ny * st[4])
+                              if have(1, 2, 4) else nan)
+        out["pressure_pa"] = slab_stress((st[1] + st[2] + st[3]) / 3.0) if have(1, 2, 3) else nan
+
+        centre = np.searchsorted(self.edges_m, z, side="right") - 1
+        centre[z == self.edges_m[-1]] = m - 1
+        inside = (centre >= 0) & (centre < m)
+        cs = centre[inside]
+        out["count"] = np.bincount(cs, minlength=m)
+        f = {k: frame.get(f"{self.wall_force}[{k}]") for k in range(1, 4)}
+        if f[1] is not None and f[2] is not None:
+            f_normal = -(f[1] * nx + f[2] * ny)
+            out["wall_normal_pa"] = np.bincount(cs, f_normal[inside], minlength=m) / self._a_wall
+        else:
+            out["wall_normal_pa"] = nan
+        if f[3] is not None:
+            out["wall_shear_pa"] = np.bincount(cs, f[3][inside], minlength=m) / self._a_wall
+        else:
+            out["wall_shear_pa"] = nan
+
+        if "vz" in frame:
+            with np.errstate(invalid="ignore", divide="ignore"):
+                vz = np.bincount(s, vol * frame["vz"][i], minlength=m) / solid_vol
+            out["vz_m_s"] = np.where(solid_vol > 0, vz, np.nan)
+        else:
+            out["vz_m_s"] = nan
+
+        for k, a in out.items():
+            self._acc[k].append(a)
+        self._steps.append(int(frame.timestep))
+        if frame.time_s is not None:
+            self._times.append(float(frame.time_s))
+        elif self.time_per_step_s is not None:
+            self._times.append(frame.timestep * self.time_per_step_s)
+        else:
+            self._times.append(math.nan)
+
+    def _conclude(self):
+        m = self.n_slices
+        res = self.results
+        res.edges_m = self.edges_m.copy()
+        res.z_centres_m = 0.5 * (self.edges_m[:-1] + self.edges_m[1:])
+        res.dz_m = self._dz
+        res.timesteps = np.array(self._steps, dtype=np.int64)
+        res.times = np.array(self._times, dtype=np.float64)
+        for k, rows in self._acc.items():
+            dtype = np.int64 if k == "count" else np.float64
+            res[k] = np.array(rows, dtype=dtype).reshape(len(rows), m)
+        del self._acc
+
+
+def write_profiles_csv(results: SliceResults, path: str | os.PathLike,
+                       time_per_step_s: float | None = None) -> Path:
+    """Write ``results`` as CSV, one row per frame and slice, columns :data:`CSV_COLUMNS`.
+
+    Time is step*time_per_step_s when given, else ``results.times`` (NaN if unknown). Written to a
+    temporary file in the target directory and renamed into place, so readers never see a
+    partial file.
+    """
+    path = Path(path)
+    if not isinstance(results, SliceResults):
+        results = SliceResults(results)
+    rows = results.to_rows(time_per_step_s)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")
+    try:
+        with os.fdopen(fd, "w", newline="") as fh:
+            fh.write(",".join(CSV_COLUMNS) + "\n")
+            # repr gives the shortest round-tripping float text ('nan' for NaN).
+            fh.writelines(",".join(map(repr, row)) + "\n" for row in rows)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.chmod(tmp, 0o644)  # mkstemp creates 0600
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+    return path

@@ -1,0 +1,30 @@
+"""Time-step criteria of granular DEM: the Rayleigh time and the Hertz collision time.
+
+These are the two estimates that LIGGGHTS' ``fix check/timestep/gran`` uses (LIGGGHTS docs), so
+that the step chosen here and the check made by the engine agree. SI units throughout.
+"""
+from __future__ import annotations
+
+import math
+
+
+def shear_modulus_pa(youngs_modulus_pa: float, poisson_ratio: float) -> float:
+    return youngs_modulus_pa / (2.0 * (1.0 + poisson_ratio))
+
+
+def rayleigh_time_s(radius_m: float, density_kg_m3: float, youngs_modulus_pa: float, poisson_ratio: float) -> float:
+    """Time for a Rayleigh wave to cross a grain: pi r sqrt(rho/G) / (0.1631 nu + 0.8766)."""
+    g = shear_modulus_pa(youngs_modulus_pa, poisson_ratio)
+    return math.pi * radius_m * math.sqrt(density_kg_m3 / g) / (0.1631 * poisson_ratio + 0.8766)
+
+
+def hertz_time_s(radius_m: float, density_kg_m3: float, youngs_modulus_pa: float, poisson_ratio: float,
+                 impact_speed_m_s: float) -> float:
+    """Duration of a Hertzian collision of two equal spheres at relative speed ``impact_speed_m_s``.
+
+    2.87 (m_eff^2 / (r_eff Y_eff^2 v))^(1/5), with m_eff = m/2, r_eff = r/2, Y_eff = E / (2 (1 - nu^2)).
+    """
+    m = density_kg_m3 * 4.0 / 3.0 * math.pi * radius_m**3
+    m_eff, r_eff = 0.5 * m, 0.5 * radius_m
+    y_eff = youngs_modulus_pa / (2.0 * (1.0 - poisson_ratio**2))
+    return 2.87 * (m_eff**2 / (r_eff * y_eff**2 * impact_speed_m_s)) ** 0.2
