@@ -163,29 +163,35 @@ class _Stepper:
 
 
 def locate_shock(h_cells, p, t, dh, friction, c0=1.0):
-    """Leading shock in a captured profile: the steepest pressure drop at h >= c0 t (a shock into
-    the bed at rest is supersonic), the pressure just behind it (taken at the rear of the smeared
-    jump and carried forward along the e^{-c_f h} friction profile) and the Lagrangian position
-    where p falls to half that value. Returns (h_s, y); (nan, 0) if there is no front."""
+    """Leading shock in a captured profile: (Lagrangian position h_s, pressure y just behind it);
+    (nan, 0) if there is none.
+
+    Behind the shock ln p falls smoothly (by about c_f dh per cell); the shock is the first cell at
+    h >= 0.95 c0 t (a shock into the bed at rest is supersonic) where ln p falls by more than
+    max(0.1, 3 c_f dh). Its rear shoulder starts where the fall first exceeds twice the smooth
+    rate; the smooth profile is carried from there to h_s, the point where p drops to y/2."""
     n = p.size
     j_lo = int(max(0.0, (0.95 * c0 * t) / dh - 20.0))
     if j_lo >= n - 1:
         return float("nan"), 0.0
-    drop = p[j_lo:-1] - p[j_lo + 1:]
-    k = int(np.argmax(drop))
-    dmax = drop[k]
-    if not dmax > 0.0:
+    lp = np.log(np.maximum(p[j_lo:], 1e-300))
+    ld = lp[:-1] - lp[1:]
+    big = np.nonzero(ld > max(0.1, 3.0 * friction * dh))[0]
+    if big.size == 0:
         return float("nan"), 0.0
-    pj = p[j_lo:-1]
-    smooth = drop[:k] < 0.05 * dmax + 2.0 * friction * np.abs(pj[:k]) * dh
-    rear = int(np.nonzero(smooth)[0][-1]) if np.any(smooth) else 0
-    jr = j_lo + max(rear - 1, 0)
+    k = int(big[0])
+    behind = ld[max(k - 40, 0):max(k - 8, 0)]
+    rate = float(np.median(behind)) if behind.size else friction * dh
+    shoulder = np.nonzero(ld[:k] <= 2.0 * max(rate, 0.0) + 2e-3)[0]
+    jr = j_lo + (int(shoulder[-1]) if shoulder.size else 0)
     y = p[jr]
-    hs = h_cells[j_lo + k]
+    if not y > 0.0:
+        return float("nan"), 0.0
+    hs = h_cells[jr]
+    slope = max(rate, 0.0) / dh
     for _ in range(3):
         half = 0.5 * y
-        seg = p[jr:]
-        below = np.nonzero(seg < half)[0]
+        below = np.nonzero(p[jr:] < half)[0]
         if below.size == 0:
             break
         j = jr + int(below[0])
@@ -193,7 +199,7 @@ def locate_shock(h_cells, p, t, dh, friction, c0=1.0):
             break
         frac = (p[j - 1] - half) / (p[j - 1] - p[j])
         hs = h_cells[j - 1] + frac * dh
-        y = p[jr] * math.exp(-friction * (hs - h_cells[jr]))
+        y = p[jr] * math.exp(-slope * (hs - h_cells[jr]))
     return float(hs), float(y)
 
 

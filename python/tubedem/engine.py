@@ -62,7 +62,8 @@ class Liggghts:
         for f in sorted(INPUTS_DIR.glob("in.*")) + sorted(INPUTS_DIR.glob("inc.*")):
             shutil.copy2(f, dest / f.name)
         (self.run_dir / "logs").mkdir(exist_ok=True)
-        cmd = [self.executable or "liggghts", "-in", f"inputs/{stage.script}", "-log", f"logs/log.{stage.name}"]
+        cmd = [self.executable or "liggghts", "-in", f"inputs/{stage.script}",
+               "-screen", f"logs/screen.{stage.name}", "-log", f"logs/log.{stage.name}"]
         for k, v in stage.variables.items():
             cmd += ["-var", k, _fmt(v)]
         if stage.processes > 1:
@@ -78,27 +79,35 @@ class Liggghts:
 
     # -- 2. execute -------------------------------------------------------------------------
     def execute(self, stage: Stage, cmd: list[str]) -> int:
+        # LIGGGHTS loses buffered stdout when MPI aborts on an ERROR, but it flushes a -screen file:
+        # the screen goes to a file, which is followed while the process runs.
         if self.executable is None:
             raise EngineError("liggghts is not on PATH: run `make setup` (installs the Debian package liggghts)")
-        stream = ThermoStream()
         screen = self.run_dir / "logs" / f"screen.{stage.name}"
+        screen.write_text("")
+        stream = ThermoStream()
         t0 = time.perf_counter()
         env = dict(os.environ, OMPI_MCA_btl_vader_single_copy_mechanism="none")
-        with open(screen, "w") as out:
-            proc = subprocess.Popen(cmd, cwd=self.run_dir, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                                    text=True, bufsize=1, env=env)
-            assert proc.stdout is not None
-            for line in proc.stdout:
-                out.write(line)
-                for step, _ in stream.feed(line):
-                    self._draw(stage, step)
-            rc = proc.wait()
+        with open(self.run_dir / "logs" / f"stderr.{stage.name}", "w") as err, open(screen) as follow:
+            proc = subprocess.Popen(cmd, cwd=self.run_dir, stdout=subprocess.DEVNULL, stderr=err, env=env)
+            pending = ""
+            while True:
+                done = proc.poll() is not None
+                pending += follow.read()
+                *lines, pending = pending.split("\n")
+                for line in lines:
+                    for step, _ in stream.feed(line):
+                        self._draw(stage, step)
+                if done:
+                    break
+                time.sleep(0.2)
+            rc = proc.returncode
         stage.wall_time_s = time.perf_counter() - t0
-        if self.progress:
+        if self.progress and stage.total_steps:
             sys.stderr.write("\n")
         if rc != 0:
-            tail = [l for l in screen.read_text(errors="replace").splitlines() if l.startswith("ERROR")]
-            why = tail[-1] if tail else f"exit status {rc}; see {screen}"
+            errors = [l for l in screen.read_text(errors="replace").splitlines() if l.startswith("ERROR")]
+            why = errors[-1] if errors else f"exit status {rc}; see {screen}"
             raise EngineError(f"LIGGGHTS stage {stage.name} failed: {why}")
         return rc
 

@@ -122,3 +122,17 @@ def next_prime(n: int) -> int:
         if n % 2 and all(n % k for k in range(3, int(n**0.5) + 1, 2)):
             return n
         n += 1
+
+
+def read_data(path: str | Path) -> dict[str, np.ndarray]:
+    """Read back a data file written by :func:`write_data`: id, type, radius, density, x, y, z (float64)."""
+    lines = Path(path).read_text().splitlines()
+    start = lines.index("Atoms") + 2
+    rows = []
+    for line in lines[start:]:
+        if not line.strip():
+            break
+        rows.append([float(v) for v in line.split()[:7]])
+    a = np.array(rows)
+    return {"id": a[:, 0].astype(int), "type": a[:, 1].astype(int), "radius": 0.5 * a[:, 2],
+            "density": a[:, 3], "x": a[:, 4], "y": a[:, 5], "z": a[:, 6]}

@@ -41,6 +41,13 @@ def _processes(scene: Scene, n_particles: int) -> int:
     return 2 if n_particles >= 1500 and (os.cpu_count() or 1) >= 2 else 1
 
 
+def _seeds(seed: int) -> dict[str, int]:
+    """Three distinct primes above 10000, as LIGGGHTS' insertion fixes require."""
+    a = next_prime(seed)
+    b = next_prime(a + 1)
+    return {"seed": a, "seed_template": b, "seed_distribution": next_prime(b + 1)}
+
+
 def _box(section: CircularSection, z_top: float):
     h = 1.05 * section.radius_m
     return [(-h, h), (-h, h), (-1e-4, z_top)]
@@ -117,7 +124,7 @@ class Run:
             "poisson": s["material.poisson_ratio"], "restitution": s["pour.restitution"],
             "friction": s["pour.friction"], "dt": dt, "gravity": s["pour.gravity_m_s2"],
             "chunk_steps": chunk, "max_chunks": max_chunks, "v_rest": s["pour.rest_speed_m_s"],
-            "seed": next_prime(s["scene.seed"]), "thermo_every": max(1, chunk // 4), "skin": 0.4 * r_pour,
+            **_seeds(s["scene.seed"]), "thermo_every": max(1, chunk // 4), "skin": 0.4 * r_pour,
         }, total_steps=chunk * max_chunks, processes=self.processes)
         log = self._stage(stage)
         vrms = log.column("vrms")[-1]
@@ -133,6 +140,7 @@ class Run:
         self.poured = f
         sh = shrink_to_solid_fraction(f["z"], f["radius"], self.section.area_m2, s["bed.solid_fraction"])
         self.shrunk = sh
+        self.shrink_overlap = max_overlap_over_radius(f["x"], f["y"], f["z"], sh.radius)
         self.radius = sh.radius
         rng = np.random.default_rng(s["scene.seed"])
         v = random_velocities(f.n_atoms, s["perturb.speed_m_s"], rng)
@@ -180,6 +188,7 @@ class Run:
             "bed_length_m": self.shrunk.lid_z_m,
             "mean_free_path_m": self.mfp,
             "perturb_time_s": self.perturb_time_s,
+            "max_overlap_after_shrink_over_radius": self.shrink_overlap,
             "max_overlap_over_radius": ov,
             "max_wall_overlap_over_radius": max(0.0, wall_ov),
         }

@@ -1,0 +1,44 @@
+# tubedem: two commands for a new user, `make demo` and `make test` (both set up what is missing).
+SHELL   := /bin/bash
+PYTHON  ?= python3
+VENV    := .venv
+BIN     := $(VENV)/bin
+STAMP   := $(VENV)/.tubedem-installed
+SUDO    := $(shell if [ "$$(id -u)" != 0 ] && command -v sudo >/dev/null; then echo sudo; fi)
+SCENE   ?= inputs/scenes/default.toml
+OUT     ?= results/default
+
+.PHONY: setup liggghts venv demo test test-fast bench clean
+
+setup: liggghts venv
+
+# LIGGGHTS-PUBLIC 3.8.0 from Debian's package, only when no liggghts is on PATH.
+liggghts:
+	@if ! command -v liggghts >/dev/null 2>&1; then \
+	  echo "installing the Debian package liggghts (apt-get)"; \
+	  $(SUDO) env DEBIAN_FRONTEND=noninteractive apt-get update -q && \
+	  $(SUDO) env DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends liggghts openmpi-bin; \
+	fi
+
+venv: $(STAMP)
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install -q --upgrade pip
+	$(BIN)/pip install -q -e '.[test]'
+	@touch $@
+
+demo: setup
+	$(BIN)/tubedem run $(SCENE) --out $(OUT)
+
+test: setup
+	$(BIN)/pytest -q
+
+# the pure-Python tests only (no liggghts needed)
+test-fast: venv
+	$(BIN)/pytest -q -m "not liggghts"
+
+bench: setup
+	$(BIN)/python bench/run_all.py
+
+clean:
+	rm -rf results .pytest_cache

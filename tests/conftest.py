@@ -1,0 +1,77 @@
+"""Shared fixtures: a tiny scene, and one LIGGGHTS run of it shared by the engine tests."""
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+SMALL_SCENE = """
+[scene]
+name = "small"
+seed = 15485863
+
+[material]
+density_kg_m3 = 2500.0
+youngs_modulus_pa = 6.3e8
+poisson_ratio = 0.22
+restitution = 0.5
+
+[friction]
+particle = 0.5
+tube_wall = 0.3
+
+[tube]
+diameter_m = 0.006
+
+[bed]
+particle_diameter_m = 0.001
+length_m = 0.020
+solid_fraction = 0.55
+
+[piston]
+speed_m_s = 0.1
+stroke_m = 0.0022
+
+[output]
+frames = 12
+fit_frames = 3
+"""
+
+
+def pytest_collection_modifyitems(config, items):
+    if shutil.which("liggghts"):
+        return
+    skip = pytest.mark.skip(reason="liggghts is not on PATH (make setup installs it)")
+    for item in items:
+        if "liggghts" in item.keywords:
+            item.add_marker(skip)
+
+
+def run_cli(*args, cwd=ROOT, timeout=600):
+    """Run ``python -m tubedem.cli ...``; returns the CompletedProcess (text)."""
+    return subprocess.run([sys.executable, "-m", "tubedem.cli", *map(str, args)], cwd=cwd,
+                          capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.fixture(scope="session")
+def small_scene_file(tmp_path_factory) -> Path:
+    p = tmp_path_factory.mktemp("scene") / "small.toml"
+    p.write_text(SMALL_SCENE)
+    return p
+
+
+@pytest.fixture(scope="session")
+def small_run(small_scene_file, tmp_path_factory):
+    """One end-to-end run of the small scene: (run_dir, summary, completed process)."""
+    if not shutil.which("liggghts"):
+        pytest.skip("liggghts is not on PATH")
+    out = tmp_path_factory.mktemp("run") / "small"
+    proc = run_cli("run", small_scene_file, "--out", out)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return out, json.loads((out / "summary.json").read_text()), proc

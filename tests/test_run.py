@@ -1,0 +1,97 @@
+"""End-to-end runs of a small scene on LIGGGHTS: packing, friction length, the run directory."""
+from __future__ import annotations
+
+import csv
+import json
+import math
+
+import numpy as np
+import pytest
+
+from tubedem.dumps import read_dump
+from tubedem.packing import max_overlap_over_radius, read_data
+
+pytestmark = pytest.mark.liggghts
+
+DUMP_COLUMNS = ["id", "type", "x", "y", "z", "vx", "vy", "vz", "radius",
+                *[f"c_stress[{i}]" for i in range(1, 7)], *[f"f_force_tube[{i}]" for i in range(1, 4)]]
+SUMMARY_KEYS = ["phi0", "n_particles", "K", "friction_length_fit_m", "friction_length_theory_m",
+                "friction_length_rel_error", "stage_wall_time_s", "steps", "mu_w", "mu_p", "tube_diameter_m",
+                "particle_diameter_m", "piston_speed_m_s", "youngs_modulus_pa", "timestep_s"]
+
+
+def test_packing_reaches_phi0_without_overlaps(small_run):
+    out, summary, _ = small_run
+    radius_tube = 0.5 * summary["tube_diameter_m"]
+    # recomputed here from the files, not taken from the summary
+    shrunk = read_data(out / "packing" / "shrunk.data")
+    lid = summary["bed_length_m"]
+    phi = np.sum(4 / 3 * math.pi * shrunk["radius"] ** 3) / (math.pi * radius_tube**2 * lid)
+    assert abs(phi - 0.55) < 0.01
+    assert abs(np.max(shrunk["z"] + shrunk["radius"]) - lid) < 1e-9
+    assert max_overlap_over_radius(shrunk["x"], shrunk["y"], shrunk["z"], shrunk["radius"]) < 0.01
+    assert np.all(np.hypot(shrunk["x"], shrunk["y"]) + shrunk["radius"] <= radius_tube * (1 + 1e-3))
+    start = read_data(out / "packing" / "packing.data")   # after the perturbation: still no overlap
+    assert len(start["id"]) == summary["n_particles"]
+    assert max_overlap_over_radius(start["x"], start["y"], start["z"], start["radius"]) < 0.01
+    assert summary["particle_diameter_m"] == pytest.approx(1e-3, rel=0.05)
+
+
+def test_friction_length_matches_janssen(small_run):
+    _, s, _ = small_run
+    assert s["friction_length_theory_m"] == pytest.approx(s["delta_m"] / (s["mu_w"] * s["K"]))
+    assert abs(s["friction_length_rel_error"]) < 0.15
+    assert 0.1 < s["K"] < 1.0
+    # Coulomb: the wall cannot carry more shear than mu_w times its normal stress
+    assert 0.0 < s["mu_mobilised"] <= 1.05 * s["mu_w"]
+
+
+def test_axial_momentum_balance(small_run):
+    _, s, _ = small_run
+    # quasi-static: piston force = end-plate force + total wall friction force
+    assert s["force_balance_rel_error"] < 0.02
+    assert s["piston_force_final_n"] > s["end_plate_force_final_n"] > 0
+    assert s["piston_mach"] < 0.01
+
+
+def test_run_directory_contract(small_run):
+    out, summary, proc = small_run
+    for name in ["in.pour", "in.perturb", "in.piston", "inc.domain", "inc.materials", "piston.stl",
+                 "scene.toml", "run_piston.sh"]:
+        assert (out / "inputs" / name).is_file(), name
+    for stage in ["pour", "perturb", "piston"]:
+        assert "Loop time of" in (out / "logs" / f"log.{stage}").read_text()
+    dumps = sorted((out / "dumps").glob("dump.*.txt"))
+    assert len(dumps) == summary["frames"] >= 10
+    frame = read_dump(dumps[-1])[-1]
+    assert list(frame.names) == DUMP_COLUMNS
+    assert frame.n_atoms == summary["n_particles"] and not frame.has_nonfinite()
+    with open(out / "profiles.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert list(rows[0]) == ["step", "time_s", "z_m", "solid_fraction", "sigma_zz_pa", "sigma_rr_pa",
+                             "pressure_pa", "wall_normal_pa", "wall_shear_pa", "vz_m_s", "count"]
+    assert len(rows) == summary["frames"] * summary["slices"]
+    last = [r for r in rows if int(r["step"]) == max(int(r["step"]) for r in rows)]
+    assert sum(int(r["count"]) for r in last) == summary["n_particles"]
+    for key in SUMMARY_KEYS:
+        assert key in summary, key
+    assert set(summary["stage_wall_time_s"]) >= {"pour", "perturb", "piston"}
+    assert summary["steps"]["piston"] > 0
+    for png in ["axial_stress_profiles.png", "axial_stress_map.png"]:
+        assert (out / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert not (out / "FAILED").exists()
+    printed = json.loads(proc.stdout)
+    assert printed["friction_length_fit_m"] == summary["friction_length_fit_m"]
+
+
+def test_failed_run_leaves_no_summary(small_scene_file, tmp_path):
+    from conftest import run_cli
+
+    scene = tmp_path / "unsettled.toml"
+    scene.write_text(small_scene_file.read_text() + "\n[pour]\nmax_time_s = 0.001\n")
+    out = tmp_path / "run"
+    proc = run_cli("run", scene, "--out", out)
+    assert proc.returncode == 2
+    assert "pour.max_time_s" in proc.stderr and "Traceback" not in proc.stderr
+    assert not (out / "summary.json").exists()
+    assert (out / "FAILED").is_file()
