@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 
 from .engine import EngineError
 from .packing import PackingError
@@ -31,9 +32,11 @@ def _cmd_run(args) -> int:
 
 
 def _cmd_report(args) -> int:
-    from .report import make_plots
+    from .report import make_report
 
-    for p in make_plots(args.run_dir):
+    if not (Path(args.run_dir) / "summary.json").is_file():
+        raise SceneError(f"run directory {args.run_dir}: holds no summary.json (not a finished run)")
+    for p in make_report(args.run_dir):
         print(p)
     return 0
 
@@ -54,7 +57,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--quiet", action="store_true", help="print only the final JSON")
     r.add_argument("--no-progress", action="store_true", help="no progress bar even on a terminal")
     r.set_defaults(func=_cmd_run)
-    p = sub.add_parser("report", help="redraw the plots of a finished run directory")
+    p = sub.add_parser("report", help="redraw the plots and report.md of a finished run directory")
     p.add_argument("run_dir")
     p.set_defaults(func=_cmd_report)
     s = sub.add_parser("schema", help="print every scene key as a markdown table")

@@ -166,40 +166,36 @@ def locate_shock(h_cells, p, t, dh, friction, c0=1.0):
     """Leading shock in a captured profile: (Lagrangian position h_s, pressure y just behind it);
     (nan, 0) if there is none.
 
-    Behind the shock ln p falls smoothly (by about c_f dh per cell); the shock is the first cell at
-    h >= 0.95 c0 t (a shock into the bed at rest is supersonic) where ln p falls by more than
-    max(0.1, 3 c_f dh). Its rear shoulder starts where the fall first exceeds twice the smooth
-    rate; the smooth profile is carried from there to h_s, the point where p drops to y/2."""
+    Only h >= 0.95 c0 t is searched (a shock into the bed at rest is supersonic). There the field
+    behind the shock is convex (the e^{-h} friction profile, or flat), so the shock's rear shoulder
+    is the most concave point of p. The smooth profile behind is carried (with its own log slope)
+    from the shoulder to h_s, the point where p falls to half of it."""
     n = p.size
-    j_lo = int(max(0.0, (0.95 * c0 * t) / dh - 20.0))
-    if j_lo >= n - 1:
+    j_lo = int(max(1.0, (0.95 * c0 * t) / dh - 20.0))
+    if j_lo >= n - 2:
         return float("nan"), 0.0
-    lp = np.log(np.maximum(p[j_lo:], 1e-300))
-    ld = lp[:-1] - lp[1:]
-    big = np.nonzero(ld > max(0.1, 3.0 * friction * dh))[0]
-    if big.size == 0:
+    curv = p[j_lo - 1:-2] - 2.0 * p[j_lo:-1] + p[j_lo + 1:]
+    k = int(np.argmin(curv))
+    if not curv[k] < 0.0:
         return float("nan"), 0.0
-    k = int(big[0])
-    behind = ld[max(k - 40, 0):max(k - 8, 0)]
-    rate = float(np.median(behind)) if behind.size else friction * dh
-    shoulder = np.nonzero(ld[:k] <= 2.0 * max(rate, 0.0) + 2e-3)[0]
-    jr = j_lo + (int(shoulder[-1]) if shoulder.size else 0)
-    y = p[jr]
-    if not y > 0.0:
+    jr = j_lo + k - 1
+    y0 = p[jr]
+    if not y0 > 0.0:
         return float("nan"), 0.0
-    hs = h_cells[jr]
-    slope = max(rate, 0.0) / dh
+    m = min(8, jr)
+    slope = 0.0
+    if m >= 2 and p[jr - m] > 0.0:
+        slope = max(math.log(p[jr - m] / y0) / (m * dh), 0.0)
+    y, hs = y0, h_cells[jr]
     for _ in range(3):
         half = 0.5 * y
         below = np.nonzero(p[jr:] < half)[0]
         if below.size == 0:
             break
         j = jr + int(below[0])
-        if j == 0:
-            break
         frac = (p[j - 1] - half) / (p[j - 1] - p[j])
         hs = h_cells[j - 1] + frac * dh
-        y = p[jr] * math.exp(-slope * (hs - h_cells[jr]))
+        y = y0 * math.exp(-slope * (hs - h_cells[jr]))
     return float(hs), float(y)
 
 

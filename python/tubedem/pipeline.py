@@ -82,7 +82,7 @@ class Run:
 
     def _prepare_dir(self) -> None:
         self.out.mkdir(parents=True, exist_ok=True)
-        for stale in ("summary.json", "FAILED", "profiles.csv"):
+        for stale in ("summary.json", "FAILED", "profiles.csv", "report.md"):
             (self.out / stale).unlink(missing_ok=True)
         for d in ("dumps", "packing", "logs", "inputs"):
             shutil.rmtree(self.out / d, ignore_errors=True)
@@ -93,7 +93,8 @@ class Run:
         (self.out / "inputs" / "scene.toml").write_text(self.scene.text or "")
 
     def _stage(self, stage: Stage) -> Log:
-        self.echo(f"[{stage.name}] {stage.total_steps or '?'} steps of LIGGGHTS on {stage.processes} process(es)")
+        steps = f"up to {stage.total_steps}" if stage.name == "pour" else str(stage.total_steps)
+        self.echo(f"[{stage.name}] {steps} steps of LIGGGHTS on {stage.processes} process(es)")
         log = self.engine.run(stage)
         self.wall[stage.name] = stage.wall_time_s
         self.steps[stage.name] = int(sum(log.n_steps))
@@ -244,8 +245,8 @@ class Run:
                                   x_min_m=ex_p, x_max_m=float(z_p[-1] - ex_e))
         self.wall["analysis"] = time.perf_counter() - t0
         self.summary = self._summary(fit, res, z_p)
-        from .report import make_plots
-        make_plots(self.out, self.summary)
+        from .report import make_report
+        make_report(self.out, self.summary)
         tmp = self.out / ".summary.json.tmp"
         tmp.write_text(json.dumps(self.summary, indent=2) + "\n")
         os.replace(tmp, self.out / "summary.json")

@@ -78,3 +78,42 @@ def make_plots(run_dir: str | Path, summary: dict | None = None) -> list[Path]:
     fig.savefig(out[-1], dpi=120)
     plt.close(fig)
     return out
+
+
+def report_markdown(s: dict) -> str:
+    pct = lambda x: f"{100 * x:+.1f}%"
+    return "\n".join([
+        f"# tubedem run: {s['scene']}",
+        "",
+        f"{s['n_particles']} grains of d = {1e3 * s['particle_diameter_m']:.3f} mm in a tube of "
+        f"D = {1e3 * s['tube_diameter_m']:.2f} mm ({s['tube_over_particle_diameter']:.1f} d), bed "
+        f"{1e3 * s['bed_length_m']:.1f} mm at phi0 = {s['phi0']:.4f}; mu_w = {s['mu_w']}, mu_p = {s['mu_p']}; "
+        f"piston {s['piston_speed_m_s']} m/s (Mach {s['piston_mach']:.2g} against the bed's "
+        f"{s['bed_wave_speed_m_s']:.0f} m/s wave speed).",
+        "",
+        "| quantity | value |",
+        "|---|---|",
+        f"| lateral stress ratio K (wall normal / axial) | {s['K']:.3f} |",
+        f"| mobilised wall friction tau_w / sigma_n | {s['mu_mobilised']:.3f} (mu_w = {s['mu_w']}) |",
+        f"| friction length, fit | {1e3 * s['friction_length_fit_m']:.2f} mm |",
+        f"| friction length, delta/(mu_w K) | {1e3 * s['friction_length_theory_m']:.2f} mm ({pct(s['friction_length_rel_error'])}) |",
+        f"| friction length, delta/(mu_mob K) | {1e3 * s['friction_length_mobilised_m']:.2f} mm ({pct(s['friction_length_mobilised_rel_error'])}) |",
+        f"| axial force balance residual | {s['force_balance_rel_error']:.2e} |",
+        f"| time step | {s['timestep_s']:.3g} s = {s['timestep_over_rayleigh']:.2f} Rayleigh times |",
+        f"| wall time per stage | " + ", ".join(f"{k} {v:.1f} s" for k, v in s["stage_wall_time_s"].items()) + " |",
+        "",
+        "![axial stress profiles](axial_stress_profiles.png)",
+        "",
+        "![axial stress map](axial_stress_map.png)",
+        "",
+    ])
+
+
+def make_report(run_dir: str | Path, summary: dict | None = None) -> list[Path]:
+    """The plots and ``report.md`` of a finished run."""
+    run_dir = Path(run_dir)
+    if summary is None:
+        summary = json.loads((run_dir / "summary.json").read_text())
+    out = make_plots(run_dir, summary)
+    (run_dir / "report.md").write_text(report_markdown(summary))
+    return out + [run_dir / "report.md"]
