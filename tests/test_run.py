@@ -80,6 +80,9 @@ def test_run_directory_contract(small_run):
     for png in ["axial_stress_profiles.png", "axial_stress_map.png"]:
         assert (out / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert not (out / "FAILED").exists()
+    assert "\r" not in proc.stderr          # no progress bar when stderr is not a terminal
+    assert [l.split("]")[0] for l in proc.stderr.splitlines() if l.startswith("[")] == \
+        ["[pour", "[perturb", "[packing", "[piston"]
     printed = json.loads(proc.stdout)
     assert printed["friction_length_fit_m"] == summary["friction_length_fit_m"]
 

@@ -162,41 +162,47 @@ class _Stepper:
         return psi2, m2, it1 + it2
 
 
-def locate_shock(h_cells, p, t, dh, friction, c0=1.0):
+def _half_crossing(p, j0, level, h_cells, dh):
+    below = np.nonzero(p[j0:] < level)[0]
+    if below.size == 0 or j0 + int(below[0]) == 0:
+        return float("nan")
+    j = j0 + int(below[0])
+    return float(h_cells[j - 1] + (p[j - 1] - level) / (p[j - 1] - p[j]) * dh)
+
+
+def locate_shock(h_cells, p, t, dh, friction=1.0, c0=1.0):
     """Leading shock in a captured profile: (Lagrangian position h_s, pressure y just behind it);
     (nan, 0) if there is none.
 
     Only h >= 0.95 c0 t is searched (a shock into the bed at rest is supersonic). There the field
-    behind the shock is convex (the e^{-h} friction profile, or flat), so the shock's rear shoulder
-    is the most concave point of p. The smooth profile behind is carried (with its own log slope)
-    from the shoulder to h_s, the point where p falls to half of it."""
+    behind the shock is convex (the e^{-h} friction profile, or flat), so the shock's rear corner is
+    the most concave point of p. The smooth profile a few shock widths behind is extrapolated
+    (log-linearly) to h_s, the point where p falls to half the extrapolated value."""
     n = p.size
     j_lo = int(max(1.0, (0.95 * c0 * t) / dh - 20.0))
     if j_lo >= n - 2:
         return float("nan"), 0.0
     curv = p[j_lo - 1:-2] - 2.0 * p[j_lo:-1] + p[j_lo + 1:]
-    k = int(np.argmin(curv))
-    if not curv[k] < 0.0:
+    k = j_lo + int(np.argmin(curv))
+    if not (curv[k - j_lo] < 0.0 and p[k] > 0.0):
         return float("nan"), 0.0
-    jr = j_lo + k - 1
-    y0 = p[jr]
-    if not y0 > 0.0:
+    hs = _half_crossing(p, k, 0.5 * p[k], h_cells, dh)
+    if not math.isfinite(hs):
         return float("nan"), 0.0
-    m = min(8, jr)
+    width = max(2.0, (hs - h_cells[k]) / dh)
+    jb = max(k - int(math.ceil(2.0 * width)) - 4, 0)
+    ja = max(jb - 8, 0)
     slope = 0.0
-    if m >= 2 and p[jr - m] > 0.0:
-        slope = max(math.log(p[jr - m] / y0) / (m * dh), 0.0)
-    y, hs = y0, h_cells[jr]
+    if jb > ja and p[ja] > 0.0 and p[jb] > 0.0:
+        slope = math.log(p[ja] / p[jb]) / (h_cells[jb] - h_cells[ja])
+    y = float(p[jb])
     for _ in range(3):
-        half = 0.5 * y
-        below = np.nonzero(p[jr:] < half)[0]
-        if below.size == 0:
+        hs_new = _half_crossing(p, jb, 0.5 * y, h_cells, dh)
+        if not math.isfinite(hs_new):
             break
-        j = jr + int(below[0])
-        frac = (p[j - 1] - half) / (p[j - 1] - p[j])
-        hs = h_cells[j - 1] + frac * dh
-        y = y0 * math.exp(-slope * (hs - h_cells[jr]))
-    return float(hs), float(y)
+        hs = hs_new
+        y = float(p[jb]) * math.exp(-slope * (hs - h_cells[jb]))
+    return float(hs), y
 
 
 def solve_piston(law: CompactionLaw, mach_piston: float, t_end: float, *, friction: float = 1.0,
