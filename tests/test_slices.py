@@ -12,7 +12,7 @@ from scipy.integrate import quad
 from tubedem.dumps import Frame
 from tubedem.geometry import CircularSection
 from tubedem.slices import (
-    CSV_COLUMNS, FrameAnalysis, Results, SliceAverager, SliceResults, slab_overlaps, slab_weights,
+    CSV_COLUMNS, DEFAULT_COLUMNS, FrameAnalysis, Results, SliceAverager, SliceResults, slab_overlaps, slab_weights,
     sphere_slab_volume, total_virial_stress, write_profiles_csv,
 )
 
@@ -238,7 +238,7 @@ def test_results_shapes_times_and_csv(tmp_path):
     np.testing.assert_array_equal(data[:, 0], np.repeat([1000, 2000, 3000], 10))
     np.testing.assert_allclose(data[:, 1], np.repeat([1e-3, 2e-3, 3e-3], 10))
     np.testing.assert_array_equal(data[:, 2], np.tile(res.z_centres_m, 3))
-    for c, key in enumerate(CSV_COLUMNS[3:], start=3):
+    for c, key in enumerate(DEFAULT_COLUMNS[3:], start=3):
         np.testing.assert_array_equal(data[:, c], res[key].ravel())  # repr round-trips exactly
     assert res.to_rows()[-1][1] == 7.5e-3  # without time_per_step_s: results.times
 

@@ -1,4 +1,4 @@
-"""The ``tubedem`` command line: ``run``, ``report``, ``schema`` and ``theory``.
+"""The ``tubedem`` command line: ``run``, ``report``, ``explain``, ``render``, ``schema``, ``theory``.
 
 User mistakes (a bad scene, an unreachable target, a missing engine) end with one line on stderr
 and exit status 2, never a traceback; a LIGGGHTS stage that fails ends with status 1.
@@ -26,7 +26,7 @@ def _cmd_run(args) -> int:
     keys = ["n_particles", "phi0", "K", "mu_mobilised", "friction_length_fit_m", "friction_length_theory_m",
             "friction_length_rel_error", "friction_length_mobilised_rel_error", "piston_mach",
             "force_balance_rel_error"]
-    print(json.dumps({k: summary[k] for k in keys} | {"stage_wall_time_s": summary["stage_wall_time_s"],
+    print(json.dumps({k: summary[k] for k in keys if k in summary} | {"stage_wall_time_s": summary["stage_wall_time_s"],
                                                        "run_dir": str(out)}, indent=2))
     return 0
 
@@ -38,6 +38,28 @@ def _cmd_report(args) -> int:
         raise SceneError(f"run directory {args.run_dir}: holds no summary.json (not a finished run)")
     for p in make_report(args.run_dir):
         print(p)
+    return 0
+
+
+def _cmd_explain(args) -> int:
+    from .render import explain
+    from .scene import load
+
+    print(explain(load(args.scene)))
+    return 0
+
+
+def _cmd_render(args) -> int:
+    """Render the three stage scripts of a scene for its nominal bed (what inputs/ holds)."""
+    from .render import write_stage
+    from .scene import load
+    from .stages import nominal_values
+
+    scene = load(args.scene)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    for stage, values in nominal_values(scene).items():
+        print(write_stage(scene, stage, values, out / f"in.{stage}"))
     return 0
 
 
@@ -60,6 +82,13 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("report", help="redraw the plots and report.md of a finished run directory")
     p.add_argument("run_dir")
     p.set_defaults(func=_cmd_report)
+    e = sub.add_parser("explain", help="which effects a scene turns on, why, and the LIGGGHTS commands they add")
+    e.add_argument("scene")
+    e.set_defaults(func=_cmd_explain)
+    g = sub.add_parser("render", help="write the stage scripts of a scene for its nominal bed")
+    g.add_argument("scene")
+    g.add_argument("--out", default="inputs", help="directory for in.pour, in.perturb, in.piston (default inputs)")
+    g.set_defaults(func=_cmd_render)
     s = sub.add_parser("schema", help="print every scene key as a markdown table")
     s.set_defaults(func=_cmd_schema)
     try:

@@ -9,6 +9,7 @@ run directory, streaming the screen output into a progress bar when stderr is a 
 from __future__ import annotations
 
 import os
+import pty
 import shlex
 import shutil
 import subprocess
@@ -33,12 +34,13 @@ def liggghts_executable() -> str | None:
 
 @dataclass
 class Stage:
-    """One LIGGGHTS run: ``script`` (a file of inputs/) with its ``-var`` values."""
+    """One LIGGGHTS run: ``script`` (rendered, or a file of inputs/) with ``-var`` overrides."""
 
     name: str
     script: str
     variables: dict[str, object]
     total_steps: int | None = None      # for the progress bar
+    script_text: str | None = None      # a rendered script; None: inputs/<script> as it is
     processes: int = 1
     wall_time_s: float = field(default=0.0, init=False)
 
@@ -59,11 +61,14 @@ class Liggghts:
     def write_input(self, stage: Stage) -> list[str]:
         dest = self.run_dir / "inputs"
         dest.mkdir(parents=True, exist_ok=True)
-        for f in sorted(INPUTS_DIR.glob("in.*")) + sorted(INPUTS_DIR.glob("inc.*")):
+        for f in sorted(INPUTS_DIR.glob("inc.*")):
             shutil.copy2(f, dest / f.name)
+        if stage.script_text is not None:
+            (dest / stage.script).write_text(stage.script_text)
+        else:
+            shutil.copy2(INPUTS_DIR / stage.script, dest / stage.script)
         (self.run_dir / "logs").mkdir(exist_ok=True)
-        cmd = [self.executable or "liggghts", "-in", f"inputs/{stage.script}",
-               "-screen", f"logs/screen.{stage.name}", "-log", f"logs/log.{stage.name}"]
+        cmd = [self.executable or "liggghts", "-in", f"inputs/{stage.script}", "-log", f"logs/log.{stage.name}"]
         for k, v in stage.variables.items():
             cmd += ["-var", k, _fmt(v)]
         if stage.processes > 1:
@@ -79,29 +84,36 @@ class Liggghts:
 
     # -- 2. execute -------------------------------------------------------------------------
     def execute(self, stage: Stage, cmd: list[str]) -> int:
-        # LIGGGHTS loses buffered stdout when MPI aborts on an ERROR, but it flushes a -screen file:
-        # the screen goes to a file, which is followed while the process runs.
+        # LIGGGHTS block-buffers its screen output into a pipe or a -screen file and loses the
+        # buffer (with the ERROR line) when MPI aborts; a pseudo-terminal makes it line-buffered.
         if self.executable is None:
             raise EngineError("liggghts is not on PATH: run `make setup` (installs the Debian package liggghts)")
         screen = self.run_dir / "logs" / f"screen.{stage.name}"
-        screen.write_text("")
         stream = ThermoStream()
         t0 = time.perf_counter()
         env = dict(os.environ, OMPI_MCA_btl_vader_single_copy_mechanism="none")
-        with open(self.run_dir / "logs" / f"stderr.{stage.name}", "w") as err, open(screen) as follow:
-            proc = subprocess.Popen(cmd, cwd=self.run_dir, stdout=subprocess.DEVNULL, stderr=err, env=env)
-            pending = ""
+        master, slave = pty.openpty()
+        proc = subprocess.Popen(cmd, cwd=self.run_dir, stdin=subprocess.DEVNULL, stdout=slave, stderr=slave,
+                                env=env, close_fds=True)
+        os.close(slave)
+        pending = ""
+        with open(screen, "w") as out:
             while True:
-                done = proc.poll() is not None
-                pending += follow.read()
-                *lines, pending = pending.split("\n")
+                try:
+                    chunk = os.read(master, 65536)
+                except OSError:          # EIO: the child closed the terminal
+                    chunk = b""
+                if not chunk:
+                    break
+                text = pending + chunk.decode("utf-8", "replace").replace("\r", "")
+                *lines, pending = text.split("\n")
                 for line in lines:
+                    out.write(line + "\n")
                     for step, _ in stream.feed(line):
                         self._draw(stage, step)
-                if done:
-                    break
-                time.sleep(0.2)
-            rc = proc.returncode
+            out.write(pending)
+        os.close(master)
+        rc = proc.wait()
         stage.wall_time_s = time.perf_counter() - t0
         if self.progress and stage.total_steps:
             sys.stderr.write("\n")

@@ -1,13 +1,17 @@
 """Tube cross-sections: area, perimeter, hydraulic length delta = A/P, containment and wall normals.
 
 The continuum theory (Hill & Kapila, seeds/000, section 3) needs the section only through
-delta = A/P, the area-to-perimeter ratio (D/4 for a circle); the DEM side needs the wall geometry
-to place grains and to resolve wall forces into normal and shear parts. All lengths in metres.
+delta = A/P, the area-to-perimeter ratio (D/4 for a circle, w_x w_y / (2 (w_x + w_y)) for a
+rectangle, so not always R/2); the DEM side needs the wall geometry to place grains and to resolve
+wall forces into normal and shear parts. Two sections share one interface: ``CircularSection``
+(a cylinder wall) and ``RectangularSection`` (four plane walls), both centred on the z axis. All
+lengths in metres.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
@@ -17,10 +21,26 @@ class CircularSection:
     """Circular tube of inner diameter ``diameter_m`` centred on the z axis."""
 
     diameter_m: float
+    kind: ClassVar[str] = "circle"
 
     @property
     def radius_m(self) -> float:
         return 0.5 * self.diameter_m
+
+    @property
+    def half_extent_m(self) -> float:
+        """Half-width of the smallest square box (centred on the axis) holding the section."""
+        return self.radius_m
+
+    @property
+    def half_widths_m(self) -> tuple[float, float]:
+        """Half-widths of the bounding box along x and y."""
+        return self.radius_m, self.radius_m
+
+    @property
+    def inradius_m(self) -> float:
+        """Largest distance from a wall a point of the section can have."""
+        return self.radius_m
 
     @property
     def area_m2(self) -> float:
@@ -57,3 +77,102 @@ class CircularSection:
     def wall_gap(self, x, y, r):
         """Distance from a sphere's surface to the wall (negative where it overlaps the wall)."""
         return self.radius_m - (np.hypot(np.asarray(x, float), np.asarray(y, float)) + np.asarray(r, float))
+
+    def random_xy(self, n: int, rng: np.random.Generator, margin_m: float = 0.0):
+        """``n`` points (x, y) uniform over the section shrunk by ``margin_m`` from the wall."""
+        a = self.radius_m - margin_m
+        if a <= 0:
+            raise ValueError(f"margin {margin_m:g} m leaves no room in a circle of radius {self.radius_m:g} m")
+        u = rng.random((n, 2))
+        rho = a * np.sqrt(u[:, 0])
+        t = 2.0 * math.pi * u[:, 1]
+        return rho * np.cos(t), rho * np.sin(t)
+
+    def as_dict(self) -> dict:
+        return {"kind": self.kind, "diameter_m": self.diameter_m, "area_m2": self.area_m2,
+                "perimeter_m": self.perimeter_m, "delta_m": self.delta_m}
+
+
+@dataclass(frozen=True)
+class RectangularSection:
+    """Rectangular tube of inner widths ``width_x_m`` by ``width_y_m`` centred on the z axis.
+
+    The walls are the planes x = +-width_x_m/2 and y = +-width_y_m/2.
+    """
+
+    width_x_m: float
+    width_y_m: float
+    kind: ClassVar[str] = "rectangle"
+
+    def __post_init__(self):
+        if not (self.width_x_m > 0 and self.width_y_m > 0):
+            raise ValueError(f"rectangle widths must be > 0, got {self.width_x_m!r} x {self.width_y_m!r}")
+
+    @property
+    def half_widths_m(self) -> tuple[float, float]:
+        return 0.5 * self.width_x_m, 0.5 * self.width_y_m
+
+    @property
+    def half_extent_m(self) -> float:
+        """Half-width of the smallest square box (centred on the axis) holding the section."""
+        return 0.5 * max(self.width_x_m, self.width_y_m)
+
+    @property
+    def inradius_m(self) -> float:
+        return 0.5 * min(self.width_x_m, self.width_y_m)
+
+    @property
+    def area_m2(self) -> float:
+        return self.width_x_m * self.width_y_m
+
+    @property
+    def perimeter_m(self) -> float:
+        return 2.0 * (self.width_x_m + self.width_y_m)
+
+    @property
+    def delta_m(self) -> float:
+        """Area over perimeter, w/4 for a square of side w (as D/4 for a circle)."""
+        return self.area_m2 / self.perimeter_m
+
+    def _wall_distances(self, x, y):
+        hx, hy = self.half_widths_m
+        return hx - np.abs(np.asarray(x, float)), hy - np.abs(np.asarray(y, float))
+
+    def contains(self, x, y, r=0.0, tol=0.0):
+        """True where a sphere of radius ``r`` centred at (x, y) lies inside the tube (within ``tol``)."""
+        return self.wall_gap(x, y, r) >= -tol
+
+    def outward_normal(self, x, y):
+        """Unit outward normal (nx, ny) of the wall nearest to (x, y).
+
+        Ties (the diagonals, and the axis of a square) go to the x walls; on x = 0 or y = 0 the
+        normal points to +x or +y.
+        """
+        x = np.asarray(x, float)
+        y = np.asarray(y, float)
+        dx, dy = self._wall_distances(x, y)
+        to_x = dx <= dy
+        sx = np.where(x >= 0, 1.0, -1.0)
+        sy = np.where(y >= 0, 1.0, -1.0)
+        return np.where(to_x, sx, 0.0), np.where(to_x, 0.0, sy)
+
+    def wall_gap(self, x, y, r):
+        """Distance from a sphere's surface to the nearest wall (negative where it overlaps a wall)."""
+        dx, dy = self._wall_distances(x, y)
+        return np.minimum(dx, dy) - np.asarray(r, float)
+
+    def random_xy(self, n: int, rng: np.random.Generator, margin_m: float = 0.0):
+        """``n`` points (x, y) uniform over the section shrunk by ``margin_m`` from every wall."""
+        hx, hy = self.half_widths_m
+        ax, ay = hx - margin_m, hy - margin_m
+        if ax <= 0 or ay <= 0:
+            raise ValueError(f"margin {margin_m:g} m leaves no room in a {self.width_x_m:g} x {self.width_y_m:g} m rectangle")
+        u = rng.random((n, 2))
+        return ax * (2.0 * u[:, 0] - 1.0), ay * (2.0 * u[:, 1] - 1.0)
+
+    def as_dict(self) -> dict:
+        return {"kind": self.kind, "width_x_m": self.width_x_m, "width_y_m": self.width_y_m,
+                "area_m2": self.area_m2, "perimeter_m": self.perimeter_m, "delta_m": self.delta_m}
+
+
+Section = CircularSection | RectangularSection

@@ -96,7 +96,7 @@ def max_overlap_over_radius(x, y, z, r) -> float:
 
 
 def write_data(path: str | Path, ids, types, x, y, z, r, density_kg_m3: float, box, v=None,
-               n_types: int = 3, title: str = "tubedem packing") -> Path:
+               n_types: int = 4, title: str = "tubedem packing") -> Path:
     """A LIGGGHTS ``read_data`` file for atom_style granular (diameter, density, x, y, z)."""
     ids = np.asarray(ids, int)
     order = np.argsort(ids)

@@ -20,32 +20,24 @@ import numpy as np
 from . import __version__
 from .compare import fit_friction_length
 from .dumps import iter_dumps, read_dump
+from .effects import active_effects
 from .engine import Liggghts, Stage
 from .geometry import CircularSection
 from .logs import Log
-from .packing import (max_overlap_over_radius, mean_free_path_m, next_prime,
-                      particle_count, pour_radius_m, random_velocities, shrink_to_solid_fraction,
-                      sphere_volume, write_data, PackingError)
-from .scene import Scene, SceneError
+from .packing import (max_overlap_over_radius, mean_free_path_m, random_velocities,
+                      shrink_to_solid_fraction, write_data, PackingError)
+from .render import profile_columns, render_stage
+from .scene import Scene
+from .stages import perturb_values, piston_dt, piston_values, pour_values
 from .slices import SliceAverager, write_profiles_csv
 from .stl import write_piston
 from .timestep import hertz_time_s, rayleigh_time_s
-
-FILL_VOLUME_FRACTION = 0.22   # grains per insertion-region volume: insert/pack places them at once
-
 
 def _processes(scene: Scene, n_particles: int) -> int:
     p = scene["numerics.processes"]
     if p > 0:
         return p
     return 2 if n_particles >= 1500 and (os.cpu_count() or 1) >= 2 else 1
-
-
-def _seeds(seed: int) -> dict[str, int]:
-    """Three distinct primes above 10000, as LIGGGHTS' insertion fixes require."""
-    a = next_prime(seed)
-    b = next_prime(a + 1)
-    return {"seed": a, "seed_template": b, "seed_distribution": next_prime(b + 1)}
 
 
 def _box(section: CircularSection, z_top: float):
@@ -95,6 +87,8 @@ class Run:
     def _stage(self, stage: Stage) -> Log:
         steps = f"up to {stage.total_steps}" if stage.name == "pour" else str(stage.total_steps)
         self.echo(f"[{stage.name}] {steps} steps of LIGGGHTS on {stage.processes} process(es)")
+        stage.script_text = render_stage(self.scene, stage.name, stage.variables)
+        stage.variables = {}          # every value is in the rendered script
         log = self.engine.run(stage)
         self.wall[stage.name] = stage.wall_time_s
         self.steps[stage.name] = int(sum(log.n_steps))
@@ -102,37 +96,17 @@ class Run:
 
     # -- stage 1a: pour -----------------------------------------------------------------------
     def pour(self) -> None:
-        s, sec = self.scene, self.section
-        phi0 = s["bed.solid_fraction"]
-        self.n = particle_count(phi0, sec.area_m2, s["bed.length_m"], s["bed.particle_diameter_m"])
-        r_pour = pour_radius_m(s.particle_radius_m, phi0)
-        r_fill = sec.radius_m - 1.02 * r_pour
-        if r_fill <= 0.5 * r_pour:
-            raise SceneError(f"scene key tube.diameter_m = {sec.diameter_m:g}: too narrow to pour grains of "
-                             f"{2 * r_pour:g} m (the pour diameter for this phi0); allowed: > {2 * (1.02 + 0.5) * r_pour:g}")
-        fill_h = self.n * float(sphere_volume(r_pour)) / (math.pi * r_fill**2 * FILL_VOLUME_FRACTION)
-        fill_lo = 1.5 * r_pour
-        self.box_height = fill_lo + fill_h + 3.0 * r_pour
-        dt = 0.15 * rayleigh_time_s(r_pour, s["material.density_kg_m3"], s["pour.youngs_modulus_pa"],
-                                    s["material.poisson_ratio"])
-        chunk = max(100, int(round(0.005 / dt)))
-        max_chunks = max(1, int(math.ceil(s["pour.max_time_s"] / (chunk * dt))))
+        s = self.scene
+        values, info = pour_values(s)
+        self.n = info["n_particles"]
+        self.box_height = values["box_height"]
         self.processes = _processes(s, self.n)
-        stage = Stage("pour", "in.pour", {
-            "out_dir": "packing", "tube_radius": sec.radius_m, "box_height": self.box_height,
-            "fill_z_lo": fill_lo, "fill_z_hi": fill_lo + fill_h, "n_particles": self.n, "radius": r_pour,
-            "density": s["material.density_kg_m3"], "youngs_modulus": s["pour.youngs_modulus_pa"],
-            "poisson": s["material.poisson_ratio"], "restitution": s["pour.restitution"],
-            "friction": s["pour.friction"], "dt": dt, "gravity": s["pour.gravity_m_s2"],
-            "chunk_steps": chunk, "max_chunks": max_chunks, "v_rest": s["pour.rest_speed_m_s"],
-            **_seeds(s["scene.seed"]), "thermo_every": max(1, chunk // 4), "skin": 0.4 * r_pour,
-        }, total_steps=chunk * max_chunks, processes=self.processes)
-        log = self._stage(stage)
+        log = self._stage(Stage("pour", "in.pour", values, total_steps=info["max_steps"], processes=self.processes))
         vrms = log.column("vrms")[-1]
         if not vrms < s["pour.rest_speed_m_s"]:
             raise PackingError(f"scene key pour.max_time_s = {s['pour.max_time_s']:g}: the bed did not come to rest "
                                f"(rms speed {vrms:.3g} m/s > pour.rest_speed_m_s); allowed: a longer time")
-        self.dt_pour = dt
+        self.dt_pour = info["dt_s"]
 
     # -- stage 1b: shrink ---------------------------------------------------------------------
     def shrink(self) -> None:
@@ -149,28 +123,18 @@ class Run:
         write_data(self.out / "packing" / "shrunk.data", f["id"], f["type"], f["x"], f["y"], f["z"], sh.radius,
                    s["material.density_kg_m3"], _box(self.section, self.top), v)
         r = float(sh.radius.mean())
-        self.dt = s["numerics.dt_fraction_rayleigh"] * rayleigh_time_s(
-            float(sh.radius.min()), s["material.density_kg_m3"], s["material.youngs_modulus_pa"], s["material.poisson_ratio"])
+        self.dt = piston_dt(s, float(sh.radius.min()))
         number_density = f.n_atoms / (self.section.area_m2 * sh.lid_z_m)
         self.mfp = mean_free_path_m(number_density, 2 * r)
 
     # -- stage 1c: perturb --------------------------------------------------------------------
-    def _material_vars(self) -> dict:
-        s = self.scene
-        return {"youngs_modulus": s["material.youngs_modulus_pa"], "poisson": s["material.poisson_ratio"],
-                "restitution": s["material.restitution"], "dt": self.dt, "tube_radius": self.section.radius_m,
-                "skin": 0.4 * float(self.radius.max())}
-
     def perturb(self) -> None:
         s = self.scene
-        speed, n_mfp = s["perturb.speed_m_s"], s["perturb.mean_free_paths"]
-        steps = int(math.ceil(n_mfp * self.mfp / (speed * self.dt))) if speed > 0 and n_mfp > 0 else 0
+        values, steps = perturb_values(s, float(self.radius.min()), float(self.radius.max()),
+                                       self.shrunk.lid_z_m, self.mfp)
         self.perturb_time_s = steps * self.dt
         if steps:
-            self._stage(Stage("perturb", "in.perturb", {
-                **self._material_vars(), "out_dir": "packing", "data": "packing/shrunk.data",
-                "lid_z": self.shrunk.lid_z_m, "steps": steps, "thermo_every": max(1, steps // 50),
-            }, total_steps=steps, processes=self.processes))
+            self._stage(Stage("perturb", "in.perturb", values, total_steps=steps, processes=self.processes))
             f = read_dump(self.out / "packing" / "perturbed.dump")[-1]
         else:
             f = self.poured
@@ -201,55 +165,77 @@ class Run:
     # -- stage 2: piston ----------------------------------------------------------------------
     def piston(self) -> None:
         s = self.scene
-        stl = write_piston(self.out / "inputs" / "piston.stl", self.shrunk.lid_z_m, self.section.radius_m)
-        v = s["piston.speed_m_s"]
-        steps = int(math.ceil(s["piston.stroke_m"] / (v * self.dt)))
-        every = max(1, steps // s["output.frames"])
-        steps = every * int(math.ceil(steps / every))
-        mu = s["friction.particle"], s["friction.tube_wall"], s["friction.piston"]
-        self.piston_log = self._stage(Stage("piston", "in.piston", {
-            **self._material_vars(), "out_dir": ".", "data": "packing/packing.data",
-            "piston_stl": f"inputs/{stl.name}", "piston_speed": v, "steps": steps, "dump_every": every,
-            "thermo_every": max(1, every // 5), "mu_particle": mu[0], "mu_wall": mu[1], "mu_plate": mu[2],
-        }, total_steps=steps, processes=self.processes))
+        write_piston(self.out / "inputs" / "piston.stl", self.shrunk.lid_z_m, self.section.radius_m)
+        values, steps, every = piston_values(s, float(self.radius.min()), float(self.radius.max()))
+        if "vtk" in active_effects(s, "piston"):
+            (self.out / "vtk").mkdir(exist_ok=True)
+        self.piston_log = self._stage(Stage("piston", "in.piston", values, total_steps=steps, processes=self.processes))
         self.piston_steps = steps
 
     # -- stage 3 and 4: profiles and comparison -----------------------------------------------
     def analyse(self) -> None:
         t0 = time.perf_counter()
         s, sec = self.scene, self.section
+        on = active_effects(s, "piston")
         lid = self.shrunk.lid_z_m
         n_sl = max(1, int(round(lid / s.slice_width_m)))
         edges = np.linspace(0.0, lid, n_sl + 1)
         res = SliceAverager(sec, edges, time_per_step_s=self.dt).run(
             str(self.out / "dumps" / "dump.*.txt")).results
-        write_profiles_csv(res, self.out / "profiles.csv", time_per_step_s=self.dt)
+        write_profiles_csv(res, self.out / "profiles.csv", time_per_step_s=self.dt, columns=profile_columns(on))
+        z_p = lid - s["piston.speed_m_s"] * res.timesteps * self.dt
+        extra = {}
+        if s["output.friction_length_fit"]:
+            extra.update(self._fit(res, edges, z_p).as_dict())
+        if "wall_heating" in on:
+            extra.update(self._wall_heating(res))
+        self.wall["analysis"] = time.perf_counter() - t0
+        self.summary = self._summary(extra, res, on)
+        from .report import make_report
+        make_report(self.out, self.summary)
+        tmp = self.out / ".summary.json.tmp"
+        tmp.write_text(json.dumps(self.summary, indent=2) + "\n")
+        os.replace(tmp, self.out / "summary.json")
 
-        v = s["piston.speed_m_s"]
+    def _fit(self, res, edges, z_p):
+        s = self.scene
         d = 2.0 * float(np.mean(self.radius))
         ex_p = s["output.fit_exclude_piston_m"] or 2.0 * d
         ex_e = s["output.fit_exclude_end_m"] or 2.0 * d
-        times = res.timesteps * self.dt
-        z_p = lid - v * times
         lo_edge, hi_edge = edges[:-1], edges[1:]
         xs, sz, sn, tw = [], [], [], []
-        last = range(max(0, len(times) - s["output.fit_frames"]), len(times))
-        for k in last:
+        n = len(res.timesteps)
+        for k in range(max(0, n - s["output.fit_frames"]), n):
             inside = (lo_edge >= ex_e) & (hi_edge <= z_p[k] - ex_p) & (res.wall_normal_pa[k] > 0)
             xs.append(z_p[k] - res.z_centres_m[inside])
             sz.append(res.sigma_zz_pa[k][inside])
             sn.append(res.wall_normal_pa[k][inside])
             tw.append(res.wall_shear_pa[k][inside])
         xs, sz, sn, tw = map(np.concatenate, (xs, sz, sn, tw))
-        fit = fit_friction_length(xs, sz, sn, tw, delta_m=sec.delta_m, mu_w=s["friction.tube_wall"],
-                                  x_min_m=ex_p, x_max_m=float(z_p[-1] - ex_e))
-        self.wall["analysis"] = time.perf_counter() - t0
-        self.summary = self._summary(fit, res, z_p)
-        from .report import make_report
-        make_report(self.out, self.summary)
-        tmp = self.out / ".summary.json.tmp"
-        tmp.write_text(json.dumps(self.summary, indent=2) + "\n")
-        os.replace(tmp, self.out / "summary.json")
+        return fit_friction_length(xs, sz, sn, tw, delta_m=self.section.delta_m, mu_w=s["friction.tube_wall"],
+                                   x_min_m=ex_p, x_max_m=float(z_p[-1] - ex_e))
+
+    def _wall_heating(self, res) -> dict:
+        """Wall surface temperature rise per slice from the sampled frictional flux (Duhamel)."""
+        from .analytics import wall_temperature_rise_sampled
+
+        s = self.scene
+        t = res.timesteps * self.dt
+        q = np.nan_to_num(res.wall_heat_flux_w_m2)
+        if t[0] != 0.0:
+            t, q = np.concatenate([[0.0], t]), np.vstack([np.zeros(q.shape[1]), q])
+        b = s["heating.wall_effusivity_si"]
+        rise = np.column_stack([wall_temperature_rise_sampled(t, q[:, j], b) for j in range(q.shape[1])])
+        j = int(np.argmax(rise[-1]))
+        out = {"wall_heat_flux_max_w_m2": float(q.max()),
+               "wall_temperature_rise_max_k": float(rise[-1, j]),
+               "wall_temperature_rise_max_z_m": float(res.z_centres_m[j]),
+               "wall_frictional_power_final_w": float(self.piston_log.column("P_wall")[-1])}
+        melt = s["heating.melt_temperature_rise_k"]
+        if melt > 0:
+            hit = np.nonzero(rise.max(axis=1) >= melt)[0]
+            out["time_to_melt_s"] = float(t[hit[0]]) if len(hit) else None
+        return out
 
     def _quasi_static(self) -> dict:
         """Piston speed against the bed's wave speed, from the piston stress-stroke curve."""
@@ -270,13 +256,16 @@ class Run:
                 "dynamic_stress_ratio": rho_bulk * c * s["piston.speed_m_s"] / float(sigma_p[-1]),
                 "piston_stress_final_pa": float(sigma_p[-1])}
 
-    def _summary(self, fit, res, z_p) -> dict:
+    def _forces(self) -> dict:
+        log = self.piston_log
+        f_p, f_end, f_tube = log.column("F_pist"), log.column("F_end"), log.column("F_tube")
+        ref = abs(f_p[-1])
+        return {"force_balance_rel_error": float(abs(f_p[-1] - f_end[-1] - f_tube[-1]) / ref) if ref > 0 else None,
+                "end_plate_force_final_n": float(f_end[-1]), "tube_wall_force_final_n": float(f_tube[-1])}
+
+    def _summary(self, extra, res, on) -> dict:
         s, log = self.scene, self.piston_log
         f_p = log.column("F_pist")
-        f_end = log.column("F_end")
-        f_tube = log.column("F_tube")
-        ref = np.abs(f_p[-1])
-        balance = float(abs(f_p[-1] - f_end[-1] - f_tube[-1]) / ref) if ref > 0 else float("nan")
         r = float(np.mean(self.radius))
         rho, E, nu = s["material.density_kg_m3"], s["material.youngs_modulus_pa"], s["material.poisson_ratio"]
         out = {
@@ -284,7 +273,7 @@ class Run:
             "scene": s["scene.name"],
             "scene_file": s.source,
             **self.packing_stats,
-            **fit.as_dict(),
+            **extra,
             "delta_m": self.section.delta_m,
             "mu_w": s["friction.tube_wall"],
             "mu_p": s["friction.particle"],
@@ -302,10 +291,8 @@ class Run:
             "timestep_over_rayleigh": self.dt / rayleigh_time_s(float(np.min(self.radius)), rho, E, nu),
             "timestep_over_hertz": self.dt / hertz_time_s(r, rho, E, nu, max(s["piston.speed_m_s"], 1e-6)),
             "pour_timestep_s": self.dt_pour,
-            "force_balance_rel_error": balance,
             "piston_force_final_n": float(f_p[-1]),
-            "end_plate_force_final_n": float(f_end[-1]),
-            "tube_wall_force_final_n": float(f_tube[-1]),
+            **(self._forces() if "wall_forces" in on else {}),
             **self._quasi_static(),
             "frames": int(len(res.timesteps)),
             "slices": int(len(res.z_centres_m)),
@@ -313,5 +300,7 @@ class Run:
             "steps": dict(self.steps),
             "stage_wall_time_s": dict(self.wall),
             "processes": self.processes,
+            "effects": active_effects(s, "piston"),
+            "profile_columns": profile_columns(on),
         }
         return out

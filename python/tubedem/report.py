@@ -23,6 +23,8 @@ def read_profiles(path: str | Path) -> dict[str, np.ndarray]:
 
 
 def make_plots(run_dir: str | Path, summary: dict | None = None) -> list[Path]:
+    """Profiles against distance from the piston at several times (axial stress with the Janssen
+    curves when the run has them, else solid fraction) and their position-time map."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -31,34 +33,39 @@ def make_plots(run_dir: str | Path, summary: dict | None = None) -> list[Path]:
     if summary is None:
         summary = json.loads((run_dir / "summary.json").read_text())
     p = read_profiles(run_dir / "profiles.csv")
+    stress = "sigma_zz_pa" in p
+    col, label, name = (("sigma_zz_pa", "axial stress (Pa)", "axial_stress") if stress
+                        else ("solid_fraction", "solid fraction", "solid_fraction"))
     steps = np.unique(p["step"])
     z = np.unique(p["z_m"])
     nf, ns = len(steps), len(z)
-    sig = p["sigma_zz_pa"].reshape(nf, ns)
+    val = p[col].reshape(nf, ns)
     t = p["time_s"].reshape(nf, ns)[:, 0]
-    lid = summary["bed_length_m"]
-    zp = lid - summary["piston_speed_m_s"] * t
-    l_th, l_fit = summary["friction_length_theory_m"], summary["friction_length_fit_m"]
+    zp = summary["bed_length_m"] - summary["piston_speed_m_s"] * t
+    l_th = summary.get("friction_length_theory_m")
     out = []
 
     fig, ax = plt.subplots(figsize=(6.4, 4.4))
-    chosen = sorted(set(np.linspace(nf // 2, nf - 1, 4).astype(int)))
-    for k in chosen:
+    plot = ax.semilogy if stress else ax.plot
+    for k in sorted(set(np.linspace(nf // 2, nf - 1, 4).astype(int))):
         x = zp[k] - z
-        keep = (x > 0) & (sig[k] > 0)
-        line, = ax.semilogy(1e3 * x[keep], sig[k][keep], "o", ms=3, label=f"DEM t = {1e3 * t[k]:.2f} ms")
-        if np.isfinite(l_th) and keep.any():
+        keep = (x > 0) & (val[k] > 0)
+        line, = plot(1e3 * x[keep], val[k][keep], "o", ms=3, label=f"DEM t = {1e3 * t[k]:.2f} ms")
+        if stress and l_th and np.isfinite(l_th) and keep.any():
             xx = np.linspace(0, x[keep].max(), 50)
             x0 = summary["fit_x_range_m"][0]
-            s0 = np.interp(x0, x[keep][::-1], sig[k][keep][::-1])
+            s0 = np.interp(x0, x[keep][::-1], val[k][keep][::-1])
             ax.semilogy(1e3 * xx, s0 * np.exp(-(xx - x0) / l_th), "-", color=line.get_color(), lw=1)
     ax.set_xlabel("distance from piston x (mm)")
-    ax.set_ylabel("axial stress (Pa)")
-    ax.set_title(f"{summary['scene']}: lines exp(-x/l), l = delta/(mu_w K) = {1e3 * l_th:.1f} mm; fit {1e3 * l_fit:.1f} mm",
-                 fontsize=9)
+    ax.set_ylabel(label)
+    title = summary["scene"]
+    if stress and l_th:
+        title += (f": lines exp(-x/l), l = delta/(mu_w K) = {1e3 * l_th:.1f} mm; "
+                  f"fit {1e3 * summary['friction_length_fit_m']:.1f} mm")
+    ax.set_title(title, fontsize=9)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    out.append(run_dir / "axial_stress_profiles.png")
+    out.append(run_dir / f"{name}_profiles.png")
     fig.savefig(out[-1], dpi=120)
     plt.close(fig)
 
@@ -66,47 +73,49 @@ def make_plots(run_dir: str | Path, summary: dict | None = None) -> list[Path]:
     edges_t = np.concatenate([t, [t[-1] + (t[-1] - t[-2] if nf > 1 else 1.0)]])
     dz = z[1] - z[0] if ns > 1 else 1.0
     edges_z = np.concatenate([z - dz / 2, [z[-1] + dz / 2]])
-    pos = np.where(sig > 0, sig, np.nan)
-    mesh = ax.pcolormesh(1e3 * edges_t, 1e3 * edges_z, np.log10(pos).T, shading="flat", cmap="viridis")
+    shown = np.log10(np.where(val > 0, val, np.nan)) if stress else np.where(val > 0, val, np.nan)
+    mesh = ax.pcolormesh(1e3 * edges_t, 1e3 * edges_z, shown.T, shading="flat", cmap="viridis")
     ax.plot(1e3 * t, 1e3 * zp, "w--", lw=1, label="piston")
-    fig.colorbar(mesh, ax=ax, label="log10 axial stress (Pa)")
+    fig.colorbar(mesh, ax=ax, label=("log10 " if stress else "") + label)
     ax.set_xlabel("time (ms)")
     ax.set_ylabel("z (mm)")
     ax.legend(fontsize=8, loc="lower left")
     fig.tight_layout()
-    out.append(run_dir / "axial_stress_map.png")
+    out.append(run_dir / f"{name}_map.png")
     fig.savefig(out[-1], dpi=120)
     plt.close(fig)
     return out
 
 
-def report_markdown(s: dict) -> str:
-    pct = lambda x: f"{100 * x:+.1f}%"
-    return "\n".join([
-        f"# tubedem run: {s['scene']}",
-        "",
-        f"{s['n_particles']} grains of d = {1e3 * s['particle_diameter_m']:.3f} mm in a tube of "
-        f"D = {1e3 * s['tube_diameter_m']:.2f} mm ({s['tube_over_particle_diameter']:.1f} d), bed "
-        f"{1e3 * s['bed_length_m']:.1f} mm at phi0 = {s['phi0']:.4f}; mu_w = {s['mu_w']}, mu_p = {s['mu_p']}; "
-        f"piston {s['piston_speed_m_s']} m/s (Mach {s['piston_mach']:.2g} against the bed's "
-        f"{s['bed_wave_speed_m_s']:.0f} m/s wave speed).",
-        "",
-        "| quantity | value |",
-        "|---|---|",
-        f"| lateral stress ratio K (wall normal / axial) | {s['K']:.3f} |",
-        f"| mobilised wall friction tau_w / sigma_n | {s['mu_mobilised']:.3f} (mu_w = {s['mu_w']}) |",
-        f"| friction length, fit | {1e3 * s['friction_length_fit_m']:.2f} mm |",
-        f"| friction length, delta/(mu_w K) | {1e3 * s['friction_length_theory_m']:.2f} mm ({pct(s['friction_length_rel_error'])}) |",
-        f"| friction length, delta/(mu_mob K) | {1e3 * s['friction_length_mobilised_m']:.2f} mm ({pct(s['friction_length_mobilised_rel_error'])}) |",
-        f"| axial force balance residual | {s['force_balance_rel_error']:.2e} |",
-        f"| time step | {s['timestep_s']:.3g} s = {s['timestep_over_rayleigh']:.2f} Rayleigh times |",
-        f"| wall time per stage | " + ", ".join(f"{k} {v:.1f} s" for k, v in s["stage_wall_time_s"].items()) + " |",
-        "",
-        "![axial stress profiles](axial_stress_profiles.png)",
-        "",
-        "![axial stress map](axial_stress_map.png)",
-        "",
-    ])
+def report_markdown(s: dict, plots: list[Path]) -> str:
+    def row(label, key, fmt="{:.4g}", scale=1.0, unit=""):
+        v = s.get(key)
+        return f"| {label} | {fmt.format(scale * v)}{unit} |" if isinstance(v, (int, float)) else None
+
+    head = (f"{s['n_particles']} grains of d = {1e3 * s['particle_diameter_m']:.3f} mm in a tube of "
+            f"D = {1e3 * s['tube_diameter_m']:.2f} mm ({s['tube_over_particle_diameter']:.1f} d), bed "
+            f"{1e3 * s['bed_length_m']:.1f} mm at phi0 = {s['phi0']:.4f}; mu_w = {s['mu_w']}, mu_p = {s['mu_p']}; "
+            f"piston {s['piston_speed_m_s']} m/s.")
+    rows = [
+        row("lateral stress ratio K (wall normal / axial)", "K", "{:.3f}"),
+        row("mobilised wall friction tau_w / sigma_n", "mu_mobilised", "{:.3f}"),
+        row("friction length, fit (mm)", "friction_length_fit_m", "{:.2f}", 1e3),
+        row("friction length, delta/(mu_w K) (mm)", "friction_length_theory_m", "{:.2f}", 1e3),
+        row("relative error against delta/(mu_w K)", "friction_length_rel_error", "{:+.1%}"),
+        row("relative error against delta/(mu_mob K)", "friction_length_mobilised_rel_error", "{:+.1%}"),
+        row("bed wave speed at the final load (m/s)", "bed_wave_speed_m_s", "{:.0f}"),
+        row("piston Mach number against it", "piston_mach", "{:.2g}"),
+        row("axial force balance residual", "force_balance_rel_error", "{:.2e}"),
+        row("wall temperature rise, largest (K)", "wall_temperature_rise_max_k", "{:.3g}"),
+        row("time step (s)", "timestep_s", "{:.3g}"),
+        row("time step / Rayleigh time", "timestep_over_rayleigh", "{:.3f}"),
+    ]
+    walls = ", ".join(f"{k} {v:.1f} s" for k, v in s["stage_wall_time_s"].items())
+    lines = [f"# tubedem run: {s['scene']}", "", head, "", "| quantity | value |", "|---|---|",
+             *[r for r in rows if r], f"| wall time per stage | {walls} |", "",
+             "Effects on in the piston stage: " + ", ".join(f"{k} ({v})" for k, v in s.get("effects", {}).items()), ""]
+    lines += [f"![{p.stem}]({p.name})\n" for p in plots]
+    return "\n".join(lines)
 
 
 def make_report(run_dir: str | Path, summary: dict | None = None) -> list[Path]:
@@ -115,5 +124,5 @@ def make_report(run_dir: str | Path, summary: dict | None = None) -> list[Path]:
     if summary is None:
         summary = json.loads((run_dir / "summary.json").read_text())
     out = make_plots(run_dir, summary)
-    (run_dir / "report.md").write_text(report_markdown(summary))
+    (run_dir / "report.md").write_text(report_markdown(summary, out))
     return out + [run_dir / "report.md"]

@@ -62,12 +62,16 @@ SCHEMA: tuple[Key, ...] = (
     Key("material", "density_kg_m3", float, 2500.0, "Grain density.", "kg/m^3", lo=0, lo_open=True),
     Key("material", "youngs_modulus_pa", float, 63e9, "Grain Young's modulus (LIGGGHTS floor 5e6 Pa).", "Pa", lo=5e6),
     Key("material", "poisson_ratio", float, 0.22, "Grain Poisson's ratio.", lo=0, hi=0.5, hi_open=True),
-    Key("material", "restitution", float, 0.5, "Normal coefficient of restitution of every contact of the piston stage.", lo=0, hi=1, lo_open=True),
+    Key("material", "restitution", float, 0.5, "Coefficient of restitution of every contact of the perturb and piston stages (1: no damping, the damping effect is off).", lo=0, hi=1, lo_open=True),
 
     Key("friction", "particle", float, REQUIRED, "Grain-grain Coulomb friction coefficient mu_p.", lo=0, hi=10),
     Key("friction", "tube_wall", float, REQUIRED, "Grain-tube wall friction coefficient mu_w.", lo=0, hi=10),
     Key("friction", "piston", float, 0.0, "Grain-piston friction coefficient.", lo=0, hi=10),
     Key("friction", "end_plate", float, 0.0, "Grain-end plate friction coefficient.", lo=0, hi=10),
+
+    Key("physics", "gravity_in_piston_stage", bool, False, "Gravity (pour.gravity_m_s2, along -z) also during the piston stage."),
+    Key("physics", "rolling_friction", float, 0.0, "Coefficient of rolling friction of the cdt model (0: no rolling resistance).", lo=0, hi=1),
+    Key("physics", "cohesion_energy_density_j_m3", float, 0.0, "Cohesion energy density of the sjkr model (0: no cohesion).", "J/m^3", lo=0),
 
     Key("tube", "diameter_m", float, REQUIRED, "Inner diameter of the circular tube.", "m", lo=0, lo_open=True),
 
@@ -91,11 +95,20 @@ SCHEMA: tuple[Key, ...] = (
     Key("numerics", "dt_fraction_rayleigh", float, 0.15, "Time step as a fraction of the Rayleigh time of the smallest grain.", lo=0, hi=0.35, lo_open=True),
     Key("numerics", "processes", int, 0, "MPI processes for LIGGGHTS (0: one per core, at most 2 for small beds).", lo=0, hi=256),
 
+    Key("output", "stress_profiles", bool, True, "Per-slice axial and radial stress and pressure (needs per-atom stress)."),
+    Key("output", "wall_stress_profiles", bool, True, "Per-slice wall normal and shear stress (needs stored wall forces)."),
+    Key("output", "velocity_profiles", bool, True, "Per-slice mean axial velocity (needs velocities in the dumps)."),
+    Key("output", "friction_length_fit", bool, True, "Fit the Janssen decay length and compare with delta/(mu_w K) (needs both stress profiles)."),
+    Key("output", "wall_heating", bool, False, "Frictional power per slice at the wall and the wall temperature it drives (Hill & Kapila section 5)."),
+    Key("output", "vtk", bool, False, "VTK dumps of the grains (vtk/) at every frame."),
     Key("output", "frames", int, 20, "Number of dumped frames of the piston stage (evenly spaced, plus the first).", lo=1, hi=100000),
     Key("output", "slice_width_m", float, 0.0, "Width of the averaging slices along z (0: one particle diameter).", "m", lo=0),
     Key("output", "fit_exclude_piston_m", float, 0.0, "Length next to the piston left out of the friction-length fit (0: two diameters).", "m", lo=0),
     Key("output", "fit_exclude_end_m", float, 0.0, "Length next to the end plate left out of the fit (0: two diameters).", "m", lo=0),
     Key("output", "fit_frames", int, 3, "Number of last frames whose profiles are averaged for the fit.", lo=1, hi=100000),
+
+    Key("heating", "wall_effusivity_si", float, 8.05e3, "Heat penetration coefficient b_w = sqrt(k rho c) of the tube wall (AISI 304 steel: k 16.2 W/m/K, rho 8000 kg/m^3, c 500 J/kg/K).", "J/(m^2 K s^0.5)", lo=0, lo_open=True),
+    Key("heating", "melt_temperature_rise_k", float, 0.0, "Wall temperature rise to report the time to reach (0: not reported).", "K", lo=0),
 )
 
 _BY_SECTION: dict[str, dict[str, Key]] = {}
@@ -189,6 +202,12 @@ def _check_consistency(s: Scene) -> None:
         raise SceneError(f"scene key bed.length_m = {s['bed.length_m']:g}: must be at least two particle diameters (>= {2 * d:g} m)")
     if s["piston.stroke_m"] >= s["bed.length_m"]:
         raise SceneError(f"scene key piston.stroke_m = {s['piston.stroke_m']:g}: must be shorter than bed.length_m = {s['bed.length_m']:g}")
+    if s["output.wall_heating"] and s["friction.tube_wall"] == 0:
+        raise SceneError("scene key output.wall_heating = true: needs wall friction, but friction.tube_wall = 0; "
+                         "allowed: wall_heating = false, or friction.tube_wall > 0")
+    if s["output.friction_length_fit"] and s["friction.tube_wall"] == 0:
+        raise SceneError("scene key output.friction_length_fit = true: the friction length is infinite with "
+                         "friction.tube_wall = 0; allowed: friction_length_fit = false, or friction.tube_wall > 0")
     if s["output.slice_width_m"] > 0.5 * s["bed.length_m"]:
         raise SceneError(f"scene key output.slice_width_m = {s['output.slice_width_m']:g}: must be at most half of bed.length_m")
 

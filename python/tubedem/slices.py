@@ -26,6 +26,7 @@ from .geometry import CircularSection
 
 __all__ = [
     "CSV_COLUMNS",
+    "DEFAULT_COLUMNS",
     "FrameAnalysis",
     "Results",
     "SliceAverager",
@@ -39,8 +40,10 @@ __all__ = [
 
 CSV_COLUMNS = (
     "step", "time_s", "z_m", "solid_fraction", "sigma_zz_pa", "sigma_rr_pa", "pressure_pa",
-    "wall_normal_pa", "wall_shear_pa", "vz_m_s", "count",
+    "wall_normal_pa", "wall_shear_pa", "vz_m_s", "wall_heat_flux_w_m2", "count",
 )
+# the columns of a run with the default outputs (the run-directory contract of the walking skeleton)
+DEFAULT_COLUMNS = tuple(c for c in CSV_COLUMNS if c != "wall_heat_flux_w_m2")
 
 
 # --------------------------------------------------------------------------- geometry of slabs
@@ -189,17 +192,18 @@ class FrameAnalysis:
 class SliceResults(Results):
     """Results of :class:`SliceAverager`; ``to_rows`` flattens them to one row per frame and slice."""
 
-    def to_rows(self, time_per_step_s: float | None = None) -> list[tuple]:
-        """Rows in :data:`CSV_COLUMNS` order; time is step*time_per_step_s if given, else ``times``."""
+    def to_rows(self, time_per_step_s: float | None = None, columns=DEFAULT_COLUMNS) -> list[tuple]:
+        """Rows of ``columns`` (a subset of :data:`CSV_COLUMNS`, in that order); time is
+        step*time_per_step_s if given, else ``times``."""
         steps = np.asarray(self.timesteps)
         times = steps * time_per_step_s if time_per_step_s is not None else np.asarray(self.times)
-        fields = [self[k] for k in CSV_COLUMNS[3:-1]]
-        counts = self.count
+        per_frame = [k for k in columns if k not in ("step", "time_s", "z_m")]
         rows = []
         for f, (step, t) in enumerate(zip(steps.tolist(), times.tolist())):
-            per_slice = [a[f].tolist() for a in fields]
+            fields = {k: (self[k][f].astype(int) if k == "count" else self[k][f]).tolist() for k in per_frame}
             for s, z in enumerate(self.z_centres_m.tolist()):
-                rows.append((step, t, z, *(a[s] for a in per_slice), int(counts[f, s])))
+                base = {"step": step, "time_s": t, "z_m": z}
+                rows.append(tuple(base[k] if k in base else fields[k][s] for k in columns))
         return rows
 
 
@@ -290,6 +294,11 @@ class SliceAverager(FrameAnalysis):
         else:
             out["wall_shear_pa"] = nan
 
+        if "v_wall_power" in frame:
+            out["wall_heat_flux_w_m2"] = np.bincount(cs, frame["v_wall_power"][inside], minlength=m) / self._a_wall
+        else:
+            out["wall_heat_flux_w_m2"] = nan
+
         if "vz" in frame:
             with np.errstate(invalid="ignore", divide="ignore"):
                 vz = np.bincount(s, vol * frame["vz"][i], minlength=m) / solid_vol
@@ -322,7 +331,7 @@ class SliceAverager(FrameAnalysis):
 
 
 def write_profiles_csv(results: SliceResults, path: str | os.PathLike,
-                       time_per_step_s: float | None = None) -> Path:
+                       time_per_step_s: float | None = None, columns=DEFAULT_COLUMNS) -> Path:
     """Write ``results`` as CSV, one row per frame and slice, columns :data:`CSV_COLUMNS`.
 
     Time is step*time_per_step_s when given, else ``results.times`` (NaN if unknown). Written to a
@@ -332,11 +341,15 @@ def write_profiles_csv(results: SliceResults, path: str | os.PathLike,
     path = Path(path)
     if not isinstance(results, SliceResults):
         results = SliceResults(results)
-    rows = results.to_rows(time_per_step_s)
+    unknown = [c for c in columns if c not in CSV_COLUMNS]
+    if unknown:
+        raise ValueError(f"profile columns {unknown} unknown; allowed: {', '.join(CSV_COLUMNS)}")
+    columns = [c for c in CSV_COLUMNS if c in columns]
+    rows = results.to_rows(time_per_step_s, columns)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")
     try:
         with os.fdopen(fd, "w", newline="") as fh:
-            fh.write(",".join(CSV_COLUMNS) + "\n")
+            fh.write(",".join(columns) + "\n")
             # repr gives the shortest round-tripping float text ('nan' for NaN).
             fh.writelines(",".join(map(repr, row)) + "\n" for row in rows)
             fh.flush()

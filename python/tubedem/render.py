@@ -1,0 +1,202 @@
+"""Render the LIGGGHTS input script of each stage from a scene and the effects it calls for.
+
+The script declares every value as ``variable X index value`` (so ``-var X ...`` overrides it by
+hand), then composes the stage from the include files of inputs/ and the contact models of the
+active effects (effects.py): nothing an effect that is off would add appears in it. The scripts
+in inputs/ are this renderer's output for the default scene (``tubedem render``), so the files a
+user runs by hand and the ones a run writes cannot drift apart (a test checks it).
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+from .effects import BY_NAME, EFFECTS, active_effects
+from .scene import Scene
+
+VAR_DOCS = {
+    "out_dir": "directory the stage writes its results to",
+    "data": "LIGGGHTS data file of the bed to start from",
+    "piston_stl": "STL mesh of the piston face, in metres",
+    "tube_radius": "m, inner radius of the tube",
+    "box_height": "m, height of the simulation box",
+    "fill_z_lo": "m, bottom of the insertion region",
+    "fill_z_hi": "m, top of the insertion region",
+    "n_particles": "number of grains",
+    "radius": "m, radius of the poured grains (shrunk later)",
+    "density": "kg/m^3, grain density",
+    "youngs_modulus": "Pa, Young's modulus of every type",
+    "poisson": "Poisson's ratio of every type",
+    "restitution": "coefficient of restitution of every contact",
+    "mu_particle": "grain-grain friction coefficient",
+    "mu_wall": "grain-tube wall friction coefficient",
+    "mu_plate": "grain-end plate friction coefficient",
+    "mu_piston": "grain-piston friction coefficient",
+    "rolling_friction": "coefficient of rolling friction (cdt)",
+    "cohesion_energy_density": "J/m^3, cohesion energy density (sjkr)",
+    "dt": "s, time step",
+    "gravity": "m/s^2, gravity along -z",
+    "v_insert": "m/s, initial downward speed of the inserted grains",
+    "chunk_steps": "steps per settling check",
+    "max_chunks": "settling checks before giving up",
+    "v_rest": "m/s, rms speed below which the bed is at rest",
+    "seed": "insertion seed (prime > 10000)",
+    "seed_template": "particle template seed (prime > 10000, distinct)",
+    "seed_distribution": "particle distribution seed (prime > 10000, distinct)",
+    "lid_z": "m, lid on top of the bed (where the piston face starts)",
+    "steps": "number of time steps",
+    "piston_speed": "m/s, piston speed along -z",
+    "dump_every": "steps between dumped frames",
+    "thermo_every": "steps between thermo lines",
+    "skin": "m, neighbour-list skin",
+}
+
+STAGE_DOC = {
+    "pour": "pour spheres into the walled tube under gravity until they rest "
+            "(Borg & Vogler, seeds/001 section 2, first step of pour-shrink-perturb)",
+    "perturb": "perturb the shrunk bed: random grain velocities (in the data file), gravity off, "
+               "between the end plate and a lid (Borg & Vogler section 2, third step)",
+    "piston": "a planar piston pushes the bed at constant speed against a fixed end plate "
+              "(Hill & Kapila, seeds/000 section 4.2)",
+}
+
+
+def _models(on: dict, friction_effect: str | None, stage: str) -> str:
+    """Contact models of one contact family: normal, tangential, cohesion, rolling, keywords."""
+    tangential = "history" if friction_effect and friction_effect in on else "no_history"
+    parts = ["model hertz", f"tangential {tangential}"]
+    for name in ("cohesion", "rolling_resistance"):
+        if name in on:
+            parts.append(BY_NAME[name].pair_model)
+    if "damping" not in on:
+        parts.append("tangential_damping off")
+    return " ".join(parts)
+
+
+def _wall(on: dict, fix_id: str, friction_effect: str, wall: str) -> str:
+    kw = " ".join(e.wall_keywords[fix_id] for e in EFFECTS if e.name in on and fix_id in e.wall_keywords)
+    return f"fix {fix_id} all wall/gran {_models(on, friction_effect, '')} {wall}" + (f" {kw}" if kw else "")
+
+
+def dump_columns(on: dict) -> list[str]:
+    cols = ["id", "type", "x", "y", "z"]
+    cols += list(BY_NAME["velocities"].dump_columns) if "velocities" in on else []
+    cols.append("radius")
+    for name in ("per_atom_stress", "wall_forces", "wall_heating"):
+        if name in on:
+            cols += BY_NAME[name].dump_columns
+    return cols
+
+
+def profile_columns(on: dict) -> list[str]:
+    cols = ["step", "time_s", "z_m", "solid_fraction"]
+    for e in EFFECTS:
+        if e.name in on:
+            cols += e.profile_columns
+    return cols + ["count"]
+
+
+def _includes(on: dict, names) -> list[str]:
+    return [f"include inputs/{BY_NAME[n].include}" for n in names if n in on]
+
+
+def render_stage(scene: Scene, stage: str, values: dict) -> str:
+    """The complete input script of ``stage``; ``values`` gives every variable's default."""
+    on = active_effects(scene, stage)
+    head = [f"# tubedem stage {stage} of scene '{scene['scene.name']}': {STAGE_DOC[stage]}.",
+            "# Rendered by tubedem (python/tubedem/render.py, effects from python/tubedem/effects.py).",
+            "# Effects on: " + (", ".join(f"{k} ({v})" for k, v in on.items()) or "none"),
+            f"# Runnable by hand from the repository root or a run directory:",
+            f"#   liggghts -in inputs/in.{stage} -var NAME VALUE ...   (SI units throughout)",
+            ""]
+    width = max(len(k) for k in values)
+    for k, v in values.items():
+        text = repr(v) if isinstance(v, float) else str(v)
+        head.append(f"variable {k:<{width}} index {text:<24} # {VAR_DOCS[k]}")
+    body = ["", "include inputs/inc.domain"]
+    if stage == "pour":
+        body += ["variable box_half equal 1.05*${tube_radius}",
+                 "region domain block -${box_half} ${box_half} -${box_half} ${box_half} -0.0001 ${box_height} units box",
+                 "create_box 4 domain"]
+    else:
+        body += ["read_data ${data}"]
+    body += ["neighbor      ${skin} bin", "neigh_modify  delay 0", "",
+             "include inputs/inc.materials", *_includes(on, ["rolling_resistance", "cohesion"]),
+             f"pair_style gran {_models(on, 'grain_friction', stage)}", "pair_coeff * *",
+             "timestep ${dt}", "",
+             _wall(on, "tube", "tube_wall_friction", "primitive type 2 zcylinder ${tube_radius} 0.0 0.0"),
+             _wall(on, "bottom", "end_plate_friction", "primitive type 3 zplane 0.0")]
+    if stage == "perturb":
+        body.append(_wall({k: v for k, v in on.items() if k != "wall_forces"}, "lid", "", "primitive type 3 zplane ${lid_z}"))
+    body += _includes(on, ["gravity"])
+    if stage == "pour":
+        body.append("include inputs/inc.insert")
+    if stage == "piston":
+        body += ["include inputs/inc.piston",
+                 f"fix pistonwall all wall/gran {_models(on, 'piston_friction', stage)} mesh n_meshes 1 meshes piston"]
+    body += ["fix integr all nve/sphere", ""]
+    body += _includes(on, ["per_atom_stress", "wall_forces", "wall_heating"])
+    thermo = ["step", "atoms", "ke"]
+    if stage in ("pour", "perturb"):
+        body.append("variable vrms equal sqrt(2.0*ke/(mass(all)+1.0e-300))")
+        thermo.append("v_vrms")
+    else:
+        thermo.append("v_F_pist")
+        for name in ("wall_forces", "wall_heating"):
+            if name in on:
+                thermo += [f"v_{t}" for t in BY_NAME[name].thermo]
+    body += [f"thermo_style custom {' '.join(thermo)}", "thermo ${thermo_every}",
+             "thermo_modify lost error norm no", ""]
+    if stage == "pour":
+        body.append("include inputs/inc.settle")
+    elif stage == "perturb":
+        body += ["run ${steps}",
+                 "write_dump all custom ${out_dir}/perturbed.dump id type x y z vx vy vz radius modify sort id"]
+    else:
+        cols = " ".join(dump_columns(on))
+        body += [f"dump frames all custom ${{dump_every}} ${{out_dir}}/dumps/dump.*.txt {cols}",
+                 "dump_modify frames sort id", *_includes(on, ["vtk"]), "", "run ${steps}"]
+    return "\n".join(head + body) + "\n"
+
+
+def write_stage(scene: Scene, stage: str, values: dict, path: str | Path) -> Path:
+    p = Path(path)
+    p.write_text(render_stage(scene, stage, values))
+    return p
+
+
+def explain(scene: Scene) -> str:
+    """Which effects each stage has on, why, and the LIGGGHTS commands each adds."""
+    lines = [f"scene {scene['scene.name']} ({scene.source or 'no file'})"]
+    for stage in ("pour", "perturb", "piston"):
+        on = active_effects(scene, stage)
+        lines.append(f"\nstage {stage}:")
+        for e in EFFECTS:
+            if e.name not in on:
+                continue
+            lines.append(f"  {e.name:<20} on: {on[e.name]}")
+            lines.append(f"  {'':<20} {e.doc}")
+            for cmd in _effect_commands(e):
+                lines.append(f"  {'':<22}{cmd}")
+        off = [e.name for e in EFFECTS if e.name not in on]
+        lines.append(f"  off: {', '.join(off) if off else 'none'}")
+    return "\n".join(lines)
+
+
+def _effect_commands(e) -> list[str]:
+    from .engine import INPUTS_DIR
+
+    cmds = []
+    if e.include:
+        text = (INPUTS_DIR / e.include).read_text()
+        cmds += [l for l in text.replace("&\n", " ").splitlines() if l.strip() and not l.startswith("#")]
+    if e.pair_model:
+        cmds.append(f"(pair_style gran and wall/gran) ... {e.pair_model}")
+    if e.name.endswith("_friction") or e.name == "grain_friction":
+        cmds.append("(contact model) tangential history instead of no_history")
+    if e.name == "damping":
+        cmds.append("(contact model) restitution < 1, instead of tangential_damping off with restitution 1")
+    for fix_id, kw in e.wall_keywords.items():
+        cmds.append(f"(fix {fix_id}) {kw}")
+    if e.dump_columns:
+        cmds.append("(dump frames) columns " + " ".join(e.dump_columns))
+    return cmds

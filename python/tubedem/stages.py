@@ -1,0 +1,114 @@
+"""The sizes, steps and variable values of each LIGGGHTS stage, from the scene and the bed so far.
+
+Shared by the pipeline (with the bed a run actually produced) and by ``tubedem render`` (with the
+nominal bed: the requested diameter and length), so both render the same scripts. Time steps are
+fractions of the Rayleigh time (timestep.py); the perturbation lasts a number of mean free paths.
+"""
+from __future__ import annotations
+
+import math
+
+from .effects import active_effects
+from .geometry import CircularSection
+from .packing import next_prime, particle_count, pour_radius_m, sphere_volume
+from .scene import Scene, SceneError
+from .timestep import rayleigh_time_s
+
+FILL_VOLUME_FRACTION = 0.22   # grains per insertion-region volume: insert/pack places them at once
+POUR_DT_FRACTION = 0.15       # pour time step, in Rayleigh times of the soft pour material
+
+
+def seeds(seed: int) -> dict[str, int]:
+    """Three distinct primes above 10000, as LIGGGHTS' insertion fixes require."""
+    a = next_prime(seed)
+    b = next_prime(a + 1)
+    return {"seed": a, "seed_template": b, "seed_distribution": next_prime(b + 1)}
+
+
+def material_values(scene: Scene, stage: str, dt: float, radius_max: float) -> dict:
+    on = active_effects(scene, stage)
+    pour = stage == "pour"
+    s = scene
+    v = {"tube_radius": 0.5 * s["tube.diameter_m"],
+         "youngs_modulus": s["pour.youngs_modulus_pa"] if pour else s["material.youngs_modulus_pa"],
+         "poisson": s["material.poisson_ratio"],
+         "restitution": s["pour.restitution"] if pour else (s["material.restitution"] if "damping" in on else 1.0),
+         "mu_particle": s["pour.friction"] if pour else (s["friction.particle"] if stage == "piston" else 0.0),
+         "mu_wall": s["pour.friction"] if pour else (s["friction.tube_wall"] if stage == "piston" else 0.0),
+         "mu_plate": s["pour.friction"] if pour else (s["friction.end_plate"] if stage == "piston" else 0.0),
+         "mu_piston": s["friction.piston"] if stage == "piston" else 0.0}
+    if "rolling_resistance" in on:
+        v["rolling_friction"] = s["physics.rolling_friction"]
+    if "cohesion" in on:
+        v["cohesion_energy_density"] = s["physics.cohesion_energy_density_j_m3"]
+    if "gravity" in on:
+        v["gravity"] = s["pour.gravity_m_s2"]
+    v["dt"] = dt
+    v["skin"] = 0.4 * radius_max
+    return v
+
+
+def pour_values(scene: Scene) -> tuple[dict, dict]:
+    """Variables of the pour stage and the sizing behind them."""
+    s = scene
+    sec = CircularSection(s["tube.diameter_m"])
+    phi0 = s["bed.solid_fraction"]
+    n = particle_count(phi0, sec.area_m2, s["bed.length_m"], s["bed.particle_diameter_m"])
+    r_pour = pour_radius_m(s.particle_radius_m, phi0)
+    r_fill = sec.radius_m - 1.02 * r_pour
+    if r_fill <= 0.5 * r_pour:
+        raise SceneError(f"scene key tube.diameter_m = {sec.diameter_m:g}: too narrow to pour grains of "
+                         f"{2 * r_pour:g} m (the pour diameter for this phi0); allowed: > {2 * (1.02 + 0.5) * r_pour:g}")
+    fill_h = n * float(sphere_volume(r_pour)) / (math.pi * r_fill**2 * FILL_VOLUME_FRACTION)
+    fill_lo = 1.5 * r_pour
+    box_height = fill_lo + fill_h + 3.0 * r_pour
+    dt = POUR_DT_FRACTION * rayleigh_time_s(r_pour, s["material.density_kg_m3"], s["pour.youngs_modulus_pa"],
+                                            s["material.poisson_ratio"])
+    chunk = max(100, int(round(0.005 / dt)))
+    max_chunks = max(1, int(math.ceil(s["pour.max_time_s"] / (chunk * dt))))
+    values = {"out_dir": "packing", **material_values(s, "pour", dt, r_pour),
+              "box_height": box_height, "fill_z_lo": fill_lo, "fill_z_hi": fill_lo + fill_h, "n_particles": n,
+              "radius": r_pour, "density": s["material.density_kg_m3"], "v_insert": 0.5,
+              "chunk_steps": chunk, "max_chunks": max_chunks, "v_rest": s["pour.rest_speed_m_s"],
+              **seeds(s["scene.seed"]), "thermo_every": max(1, chunk // 4)}
+    return values, {"n_particles": n, "radius_pour_m": r_pour, "dt_s": dt, "max_steps": chunk * max_chunks}
+
+
+def piston_dt(scene: Scene, radius_min_m: float) -> float:
+    s = scene
+    return s["numerics.dt_fraction_rayleigh"] * rayleigh_time_s(
+        radius_min_m, s["material.density_kg_m3"], s["material.youngs_modulus_pa"], s["material.poisson_ratio"])
+
+
+def perturb_values(scene: Scene, radius_min_m: float, radius_max_m: float, lid_z_m: float,
+                   mean_free_path: float) -> tuple[dict, int]:
+    s = scene
+    dt = piston_dt(s, radius_min_m)
+    speed, n_mfp = s["perturb.speed_m_s"], s["perturb.mean_free_paths"]
+    steps = int(math.ceil(n_mfp * mean_free_path / (speed * dt))) if speed > 0 and n_mfp > 0 else 0
+    return {"out_dir": "packing", "data": "packing/shrunk.data", **material_values(s, "perturb", dt, radius_max_m),
+            "lid_z": lid_z_m, "steps": steps, "thermo_every": max(1, steps // 50)}, steps
+
+
+def piston_values(scene: Scene, radius_min_m: float, radius_max_m: float) -> tuple[dict, int, int]:
+    s = scene
+    dt = piston_dt(s, radius_min_m)
+    steps = int(math.ceil(s["piston.stroke_m"] / (s["piston.speed_m_s"] * dt)))
+    every = max(1, steps // s["output.frames"])
+    steps = every * int(math.ceil(steps / every))
+    return {"out_dir": ".", "data": "packing/packing.data", "piston_stl": "inputs/piston.stl",
+            **material_values(s, "piston", dt, radius_max_m), "piston_speed": s["piston.speed_m_s"],
+            "steps": steps, "dump_every": every, "thermo_every": max(1, every // 5)}, steps, every
+
+
+def nominal_values(scene: Scene) -> dict[str, dict]:
+    """Every stage's variables for the nominal bed (requested diameter, length, phi0)."""
+    from .packing import mean_free_path_m
+
+    r = scene.particle_radius_m
+    sec = CircularSection(scene["tube.diameter_m"])
+    n = particle_count(scene["bed.solid_fraction"], sec.area_m2, scene["bed.length_m"], 2 * r)
+    mfp = mean_free_path_m(n / (sec.area_m2 * scene["bed.length_m"]), 2 * r)
+    return {"pour": pour_values(scene)[0],
+            "perturb": perturb_values(scene, r, r, scene["bed.length_m"], mfp)[0],
+            "piston": piston_values(scene, r, r)[0]}

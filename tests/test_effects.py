@@ -1,0 +1,133 @@
+"""Scenes simulate only the effects they call for: each effect's commands appear in the rendered
+input exactly when it is on (checked on the parsed commands, not on substrings)."""
+from __future__ import annotations
+
+import tomllib
+
+import pytest
+
+from conftest import SMALL_SCENE, run_cli
+from lmpscript import ROOT, Script
+from tubedem.effects import EFFECTS, active_effects
+from tubedem.render import render_stage
+from tubedem.scene import SceneError, from_dict, load
+from tubedem.stages import nominal_values
+
+
+def scene(**edits):
+    data = tomllib.loads(SMALL_SCENE)
+    for path, value in edits.items():
+        section, key = path.split("__")
+        data.setdefault(section, {})[key] = value
+    return from_dict(data)
+
+
+def rendered(sc, stage="piston") -> Script:
+    return Script(render_stage(sc, stage, nominal_values(sc)[stage]))
+
+
+def tangential(cmd: list[str]) -> str:
+    return cmd[cmd.index("tangential") + 1]
+
+
+def test_minimal_piston_stage_has_no_optional_commands():
+    sc = scene(friction__particle=0.0, friction__tube_wall=0.0, material__restitution=1.0,
+               output__stress_profiles=False, output__wall_stress_profiles=False,
+               output__velocity_profiles=False, output__friction_length_fit=False)
+    assert active_effects(sc, "piston") == {}
+    s = rendered(sc)
+    assert tangential(s.pair_style()) == "no_history" and "tangential_damping" in s.pair_style()
+    assert "gravity" not in s.fix_styles()
+    assert s.compute_styles() == set()
+    assert "store_force" not in s.fix("tube") and "store_force" not in s.fix("bottom")
+    assert s.dump_columns() == ["id", "type", "x", "y", "z", "radius"]
+    assert s.property_globals() == {"youngsModulus", "poissonsRatio", "coefficientRestitution", "coefficientFriction"}
+    assert s.variable("restitution") == "1.0"
+
+
+def test_gravity_only_where_called_for():
+    sc = scene()
+    assert "gravity" in rendered(sc, "pour").fix_styles()
+    assert "gravity" not in rendered(sc, "perturb").fix_styles()
+    assert "gravity" not in rendered(sc, "piston").fix_styles()
+    assert rendered(scene(physics__gravity_in_piston_stage=True)).fix("gravity")[3] == "gravity"
+
+
+@pytest.mark.parametrize("key,fix_id", [("friction__particle", None), ("friction__tube_wall", "tube"),
+                                        ("friction__piston", "pistonwall"), ("friction__end_plate", "bottom")])
+def test_each_friction_switches_its_own_tangential_model(key, fix_id):
+    base = dict(friction__particle=0.0, friction__tube_wall=0.0, output__friction_length_fit=False)
+    off = rendered(scene(**base))
+    on = rendered(scene(**{**base, key: 0.4}))
+    pick = (lambda s: s.pair_style()) if fix_id is None else (lambda s: s.fix(fix_id))
+    assert tangential(pick(off)) == "no_history" and tangential(pick(on)) == "history"
+    others = [f for f in ("tube", "pistonwall", "bottom") if f != fix_id]
+    assert all(tangential(on.fix(f)) == "no_history" for f in others)
+    if fix_id is not None:
+        assert tangential(on.pair_style()) == "no_history"
+
+
+@pytest.mark.parametrize("key,value,model,prop", [
+    ("physics__rolling_friction", 0.05, "rolling_friction", "coefficientRollingFriction"),
+    ("physics__cohesion_energy_density_j_m3", 1e4, "cohesion", "cohesionEnergyDensity"),
+])
+def test_contact_submodels(key, value, model, prop):
+    off, on = rendered(scene()), rendered(scene(**{key: value}))
+    for fix_id in ("tube", "bottom", "pistonwall"):
+        assert model not in off.fix(fix_id) and model in on.fix(fix_id)
+    assert model not in off.pair_style() and model in on.pair_style()
+    assert prop not in off.property_globals() and prop in on.property_globals()
+
+
+def test_damping_follows_restitution():
+    on, off = rendered(scene()), rendered(scene(material__restitution=1.0))
+    assert "tangential_damping" not in on.pair_style() and on.variable("restitution") == "0.5"
+    assert off.pair_style()[-2:] == ["tangential_damping", "off"] and off.variable("restitution") == "1.0"
+
+
+def test_outputs_add_only_their_columns_and_computes():
+    quiet = dict(output__friction_length_fit=False, output__stress_profiles=False,
+                 output__wall_stress_profiles=False, output__velocity_profiles=False)
+    s = rendered(scene(**quiet))
+    assert s.dump_columns() == ["id", "type", "x", "y", "z", "radius"]
+    s = rendered(scene(**{**quiet, "output__stress_profiles": True}))
+    assert "stress/atom" in s.compute_styles() and s.dump_columns()[6:] == [f"c_stress[{i}]" for i in range(1, 7)]
+    s = rendered(scene(**{**quiet, "output__wall_stress_profiles": True}))
+    assert s.fix("tube")[-2:] == ["store_force", "yes"] and "stress/atom" not in s.compute_styles()
+    assert s.dump_columns()[6:] == ["f_force_tube[1]", "f_force_tube[2]", "f_force_tube[3]"]
+    s = rendered(scene(**{**quiet, "output__velocity_profiles": True}))
+    assert s.dump_columns() == ["id", "type", "x", "y", "z", "vx", "vy", "vz", "radius"]
+    s = rendered(scene(**{**quiet, "output__wall_heating": True}))
+    assert "v_wall_power" in s.dump_columns() and "property/atom" in s.compute_styles()
+    assert s.dump("vtk") is None
+    assert rendered(scene(**{**quiet, "output__vtk": True})).dump("vtk")[3] == "custom/vtk"
+
+
+def test_every_effect_is_tested_somewhere():
+    names = {e.name for e in EFFECTS}
+    assert names == {"gravity", "grain_friction", "tube_wall_friction", "piston_friction", "end_plate_friction",
+                     "rolling_resistance", "cohesion", "damping", "per_atom_stress", "wall_forces",
+                     "velocities", "wall_heating", "vtk"}
+
+
+def test_contradictions_are_refused():
+    with pytest.raises(SceneError, match="output.wall_heating"):
+        scene(friction__tube_wall=0.0, output__wall_heating=True, output__friction_length_fit=False)
+    with pytest.raises(SceneError, match="output.friction_length_fit"):
+        scene(friction__tube_wall=0.0)
+
+
+def test_committed_inputs_are_the_rendered_default_scene():
+    sc = load(ROOT / "inputs" / "scenes" / "default.toml")
+    for stage, values in nominal_values(sc).items():
+        assert (ROOT / "inputs" / f"in.{stage}").read_text() == render_stage(sc, stage, values), \
+            f"inputs/in.{stage} is stale: run `tubedem render inputs/scenes/default.toml`"
+
+
+def test_explain_names_effects_reasons_and_commands(small_scene_file):
+    proc = run_cli("explain", small_scene_file)
+    assert proc.returncode == 0
+    piston = proc.stdout.split("stage piston:")[1]
+    assert "per_atom_stress" in piston and "output.stress_profiles = true" in piston
+    assert "compute stress all stress/atom" in piston
+    assert "off: gravity" in piston
