@@ -131,3 +131,17 @@ def test_explain_names_effects_reasons_and_commands(small_scene_file):
     assert "per_atom_stress" in piston and "output.stress_profiles = true" in piston
     assert "compute stress all stress/atom" in piston
     assert "off: gravity" in piston
+
+
+def test_hard_particles_only_for_stiff_grains():
+    soft = rendered(scene())
+    stiff = rendered(scene(material__youngs_modulus_pa=63e9))
+    assert soft.named("hard_particles") == [] and stiff.named("hard_particles") == [["hard_particles", "yes"]]
+    assert rendered(scene(material__youngs_modulus_pa=63e9), "pour").named("hard_particles") == []
+
+
+def test_every_example_scene_validates_and_renders():
+    for path in sorted((ROOT / "inputs" / "scenes").glob("*.toml")):
+        sc = load(path)
+        for stage, values in nominal_values(sc).items():
+            assert Script(render_stage(sc, stage, values)).named("run"), (path.name, stage)

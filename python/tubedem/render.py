@@ -119,8 +119,10 @@ def render_stage(scene: Scene, stage: str, values: dict) -> str:
                  "create_box 4 domain"]
     else:
         body += ["read_data ${data}"]
-    body += ["neighbor      ${skin} bin", "neigh_modify  delay 0", "",
-             "include inputs/inc.materials", *_includes(on, ["rolling_resistance", "cohesion"]),
+    body += ["neighbor      ${skin} bin", "neigh_modify  delay 0", ""]
+    if values.get("youngs_modulus", 0) > 1e9:   # LIGGGHTS refuses stiffer grains in SI without it
+        body.append("hard_particles yes")
+    body += ["include inputs/inc.materials", *_includes(on, ["rolling_resistance", "cohesion"]),
              f"pair_style gran {_models(on, 'grain_friction', stage)}", "pair_coeff * *",
              "timestep ${dt}", "",
              _wall(on, "tube", "tube_wall_friction", "primitive type 2 zcylinder ${tube_radius} 0.0 0.0"),

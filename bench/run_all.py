@@ -1,0 +1,18 @@
+#!/usr/bin/env python3
+"""Run every benchmark of bench/ in turn (``make bench``); each prints its own ratios."""
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+BENCHES = ["effects_bench.py", "packing_bench.py"]
+
+if __name__ == "__main__":
+    rc = 0
+    for name in BENCHES:
+        if (HERE / name).exists():
+            print(f"== {name}", flush=True)
+            rc |= subprocess.call([sys.executable, str(HERE / name), *sys.argv[1:]])
+    sys.exit(rc)

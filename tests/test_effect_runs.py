@@ -1,0 +1,78 @@
+"""Runs of small scenes with effects switched off and on: the outputs follow exactly."""
+from __future__ import annotations
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from conftest import SMALL_SCENE, run_cli
+from tubedem.dumps import read_dump
+
+pytestmark = pytest.mark.liggghts
+
+# a shorter bed and stroke than the shared small run: these tests check outputs, not the fit
+BASE = SMALL_SCENE.replace("length_m = 0.020", "length_m = 0.012").replace("solid_fraction = 0.55", "solid_fraction = 0.52").replace("stroke_m = 0.0022", "stroke_m = 0.0012")
+
+
+def _run(tmp_path, extra: str, name: str):
+    scene = tmp_path / f"{name}.toml"
+    text = BASE
+    for section_line in [l for l in extra.strip().splitlines()]:
+        text += "\n" + section_line
+    scene.write_text(text + "\n")
+    out = tmp_path / name
+    proc = run_cli("run", scene, "--out", out)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    return out, json.loads((out / "summary.json").read_text())
+
+
+def _header(path):
+    with open(path) as fh:
+        return next(csv.reader(fh))
+
+
+def test_frictionless_walls_give_zero_wall_shear_and_only_needed_outputs(tmp_path):
+    text = BASE.replace("tube_wall = 0.3", "tube_wall = 0.0")
+    scene = tmp_path / "frictionless.toml"
+    scene.write_text(text.replace("[output]", "[output]\nfriction_length_fit = false\nstress_profiles = false\n"
+                                              "velocity_profiles = false"))
+    out = tmp_path / "frictionless"
+    proc = run_cli("run", scene, "--out", out)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    summary = json.loads((out / "summary.json").read_text())
+    cols = _header(out / "profiles.csv")
+    assert cols == ["step", "time_s", "z_m", "solid_fraction", "wall_normal_pa", "wall_shear_pa", "count"]
+    with open(out / "profiles.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    shear = np.array([float(r["wall_shear_pa"]) for r in rows])
+    normal = np.array([float(r["wall_normal_pa"]) for r in rows])
+    assert normal.max() > 0          # the wall is loaded ...
+    assert np.all(shear == 0.0)      # ... and carries no shear at all
+    frame = read_dump(sorted((out / "dumps").glob("dump.*.txt"))[-1])[-1]
+    assert list(frame.names) == ["id", "type", "x", "y", "z", "radius",
+                                 "f_force_tube[1]", "f_force_tube[2]", "f_force_tube[3]"]
+    assert "friction_length_fit_m" not in summary and "K" not in summary
+    assert summary["tube_wall_force_final_n"] == 0.0
+    assert not (out / "vtk").exists()
+    assert (out / "solid_fraction_profiles.png").exists() and not (out / "axial_stress_profiles.png").exists()
+    piston = (out / "inputs" / "in.piston").read_text()
+    assert "stress/atom" not in piston.split("Effects on:")[1].split("\n", 1)[1]
+
+
+def test_wall_heating_and_vtk_when_asked(tmp_path):
+    text = BASE.replace("[output]", "[output]\nwall_heating = true\nvtk = true\nfriction_length_fit = false")
+    scene = tmp_path / "heating.toml"
+    scene.write_text(text + "\n[heating]\nmelt_temperature_rise_k = 1e-9\n")
+    out = tmp_path / "heating"
+    proc = run_cli("run", scene, "--out", out)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    s = json.loads((out / "summary.json").read_text())
+    assert "wall_heat_flux_w_m2" in _header(out / "profiles.csv")
+    frame = read_dump(sorted((out / "dumps").glob("dump.*.txt"))[-1])[-1]
+    power = frame["v_wall_power"]
+    # friction only takes energy out of the grains: the frictional power is never negative overall
+    assert power.sum() > 0 and s["wall_frictional_power_final_w"] > 0
+    assert s["wall_temperature_rise_max_k"] > 0 and s["time_to_melt_s"] is not None
+    assert len(list((out / "vtk").glob("*.vtk"))) >= s["frames"]
