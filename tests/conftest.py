@@ -18,7 +18,7 @@ seed = 15485863
 
 [material]
 density_kg_m3 = 2500.0
-youngs_modulus_pa = 6.3e8
+youngs_modulus_pa = 6.3e9
 poisson_ratio = 0.22
 restitution = 0.5
 
@@ -36,11 +36,12 @@ solid_fraction = 0.55
 
 [piston]
 speed_m_s = 0.1
-stroke_m = 0.0022
+stroke_m = 0.0024
+target_stress_pa = 1.0e6
 
 [output]
-frames = 12
-fit_frames = 3
+frames = 60
+fit_frames = 2
 """
 
 

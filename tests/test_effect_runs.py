@@ -76,3 +76,38 @@ def test_wall_heating_and_vtk_when_asked(tmp_path):
     assert power.sum() > 0 and s["wall_frictional_power_final_w"] > 0
     assert s["wall_temperature_rise_max_k"] > 0 and s["time_to_melt_s"] is not None
     assert len(list((out / "vtk").glob("*.vtk"))) >= s["frames"]
+
+
+@pytest.mark.parametrize("edits", [
+    dict(friction__particle=0.0, friction__tube_wall=0.0, material__restitution=1.0, output__stress_profiles=False,
+         output__wall_stress_profiles=False, output__velocity_profiles=False, output__friction_length_fit=False,
+         output__stability_checks=False),
+    dict(friction__piston=0.3, friction__end_plate=0.3, physics__rolling_friction=0.05,
+         physics__cohesion_energy_density_j_m3=1e3, physics__gravity_in_piston_stage=True, output__wall_heating=True,
+         output__vtk=True),
+], ids=["every_effect_off", "every_effect_on"])
+def test_liggghts_accepts_the_rendered_piston_stage(small_run, tmp_path, edits):
+    """The rendered script of the extreme effect sets runs (LIGGGHTS parses contact-model lines strictly)."""
+    import shutil
+    import tomllib
+    from tubedem.engine import Liggghts, Stage
+    from tubedem.render import render_stage
+    from tubedem.scene import from_dict
+    from tubedem.stages import piston_values
+
+    out, summary, _ = small_run
+    data = tomllib.loads(SMALL_SCENE)
+    for path, value in edits.items():
+        section, key = path.split("__")
+        data.setdefault(section, {})[key] = value
+    sc = from_dict(data)
+    for d in ("inputs", "packing", "dumps", "vtk"):
+        (tmp_path / d).mkdir()
+    shutil.copy(out / "packing" / "packing.data", tmp_path / "packing")
+    shutil.copy(out / "inputs" / "piston.stl", tmp_path / "inputs")
+    r = 0.5 * summary["particle_diameter_m"]
+    values, _, _ = piston_values(sc, r, r)
+    values.pop("target_force", None), values.pop("max_chunks", None)
+    values.update(steps=200, dump_every=100, thermo_every=50)
+    log = Liggghts(tmp_path, progress=False).run(Stage("piston", "in.piston", {}, script_text=render_stage(sc, "piston", values)))
+    assert log.n_steps[-1] == 200 and log.n_atoms == summary["n_particles"]

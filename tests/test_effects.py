@@ -33,7 +33,7 @@ def tangential(cmd: list[str]) -> str:
 def test_minimal_piston_stage_has_no_optional_commands():
     sc = scene(friction__particle=0.0, friction__tube_wall=0.0, material__restitution=1.0,
                output__stress_profiles=False, output__wall_stress_profiles=False,
-               output__velocity_profiles=False, output__friction_length_fit=False)
+               output__velocity_profiles=False, output__friction_length_fit=False, output__stability_checks=False)
     assert active_effects(sc, "piston") == {}
     s = rendered(sc)
     assert tangential(s.pair_style()) == "no_history" and "tangential_damping" in s.pair_style()
@@ -43,6 +43,16 @@ def test_minimal_piston_stage_has_no_optional_commands():
     assert s.dump_columns() == ["id", "type", "x", "y", "z", "radius"]
     assert s.property_globals() == {"youngsModulus", "poissonsRatio", "coefficientRestitution", "coefficientFriction"}
     assert s.variable("restitution") == "1.0"
+    assert all(s.fix(w)[-2:] == ["tangential_damping", "off"] for w in ("tube", "bottom", "pistonwall"))
+    assert "check/timestep/gran" not in s.fix_styles() and "ave/time" not in s.fix_styles()
+
+
+def test_stability_instruments_add_budget_and_timestep_check():
+    s = rendered(scene())
+    assert {"check/timestep/gran", "ave/time"} <= s.fix_styles()
+    assert {"ke", "erotate/sphere"} <= s.compute_styles()
+    assert s.fix("tube")[-2:] == ["store_force", "yes"]
+    assert ["thermo_modify", "lost", "ignore", "norm", "no", "format", "float", "%.15g"] in s.cmds
 
 
 def test_gravity_only_where_called_for():
@@ -87,7 +97,7 @@ def test_damping_follows_restitution():
 
 def test_outputs_add_only_their_columns_and_computes():
     quiet = dict(output__friction_length_fit=False, output__stress_profiles=False,
-                 output__wall_stress_profiles=False, output__velocity_profiles=False)
+                 output__wall_stress_profiles=False, output__velocity_profiles=False, output__stability_checks=False)
     s = rendered(scene(**quiet))
     assert s.dump_columns() == ["id", "type", "x", "y", "z", "radius"]
     s = rendered(scene(**{**quiet, "output__stress_profiles": True}))
@@ -107,7 +117,7 @@ def test_every_effect_is_tested_somewhere():
     names = {e.name for e in EFFECTS}
     assert names == {"gravity", "grain_friction", "tube_wall_friction", "piston_friction", "end_plate_friction",
                      "rolling_resistance", "cohesion", "damping", "per_atom_stress", "wall_forces",
-                     "velocities", "wall_heating", "vtk"}
+                     "velocities", "wall_heating", "vtk", "stability_instruments"}
 
 
 def test_contradictions_are_refused():
@@ -134,7 +144,7 @@ def test_explain_names_effects_reasons_and_commands(small_scene_file):
 
 
 def test_hard_particles_only_for_stiff_grains():
-    soft = rendered(scene())
+    soft = rendered(scene(material__youngs_modulus_pa=6.3e8))
     stiff = rendered(scene(material__youngs_modulus_pa=63e9))
     assert soft.named("hard_particles") == [] and stiff.named("hard_particles") == [["hard_particles", "yes"]]
     assert rendered(scene(material__youngs_modulus_pa=63e9), "pour").named("hard_particles") == []

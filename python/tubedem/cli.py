@@ -26,8 +26,16 @@ def _cmd_run(args) -> int:
     keys = ["n_particles", "phi0", "K", "mu_mobilised", "friction_length_fit_m", "friction_length_theory_m",
             "friction_length_rel_error", "friction_length_mobilised_rel_error", "piston_mach",
             "force_balance_rel_error"]
-    print(json.dumps({k: summary[k] for k in keys if k in summary} | {"stage_wall_time_s": summary["stage_wall_time_s"],
-                                                       "run_dir": str(out)}, indent=2))
+    digest = {k: summary[k] for k in keys if k in summary}
+    if "stability" in summary:
+        st = summary["stability"]
+        digest["stable"] = st["stable"]
+        digest.update({k: st[k] for k in ("energy_residual_max", "momentum_residual_max", "max_overlap_over_radius")})
+    print(json.dumps(digest | {"stage_wall_time_s": summary["stage_wall_time_s"], "run_dir": str(out)}, indent=2))
+    if summary.get("stable") is False:
+        bad = ", ".join(f"{k} from frame {v['frame']} (step {v['step']})" for k, v in summary["stability"]["violations"].items())
+        print(f"tubedem: run is unstable: {bad}; see {out}/instruments.csv", file=sys.stderr)
+        return 3
     return 0
 
 

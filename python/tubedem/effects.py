@@ -67,7 +67,8 @@ def _needs_wall_forces(s: Scene, st: str) -> str | None:
         return None
     return _any(_key(s, "output.wall_stress_profiles", bool),
                 _key(s, "output.friction_length_fit", bool, "the fit needs the wall normal stress for K"),
-                _key(s, "output.wall_heating", bool, "the frictional power needs the wall forces"))
+                _key(s, "output.wall_heating", bool, "the frictional power needs the wall forces"),
+                _key(s, "output.stability_checks", bool, "the momentum balance needs the wall forces"))
 
 
 def _needs_velocity(s: Scene, st: str) -> str | None:
@@ -110,6 +111,9 @@ EFFECTS: tuple[Effect, ...] = (
            lambda s, st: _key(s, "output.wall_heating", bool) if st == "piston" else None,
            include="inc.heating", dump_columns=("v_wall_power",), thermo=("P_wall",),
            profile_columns=("wall_heat_flux_w_m2",)),
+    Effect("stability_instruments", "energy and momentum budget every step, time-step check (check/timestep/gran)",
+           lambda s, st: _key(s, "output.stability_checks", bool) if st == "piston" else None,
+           include="inc.budget", thermo=("E_kin", "E_rot", "P_z", "W_blk", "Fp_blk", "Fe_blk", "Ft_blk", "dt_R", "dt_H")),
     Effect("vtk", "VTK dumps of the grains for ParaView",
            lambda s, st: _key(s, "output.vtk", bool) if st == "piston" else None, include="inc.vtk"),
 )

@@ -107,11 +107,12 @@ def write_data(path: str | Path, ids, types, x, y, z, r, density_kg_m3: float, b
             fh.write(f"{lo:.12e} {hi:.12e} {ax}lo {ax}hi\n")
         fh.write("\nAtoms\n\n")
         for k in order:
-            fh.write(f"{ids[k]} {int(types[k])} {2 * r[k]:.12e} {density_kg_m3:.9g} {x[k]:.12e} {y[k]:.12e} {z[k]:.12e}\n")
+            fh.write(f"{ids[k]} {int(types[k])} {float(2 * r[k])!r} {float(density_kg_m3)!r} "
+                     f"{float(x[k])!r} {float(y[k])!r} {float(z[k])!r}\n")
         if v is not None:
             fh.write("\nVelocities\n\n")
             for k in order:
-                fh.write(f"{ids[k]} {v[k, 0]:.12e} {v[k, 1]:.12e} {v[k, 2]:.12e} 0 0 0\n")
+                fh.write(f"{ids[k]} {float(v[k, 0])!r} {float(v[k, 1])!r} {float(v[k, 2])!r} 0 0 0\n")
     return p
 
 

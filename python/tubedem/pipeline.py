@@ -74,9 +74,9 @@ class Run:
 
     def _prepare_dir(self) -> None:
         self.out.mkdir(parents=True, exist_ok=True)
-        for stale in ("summary.json", "FAILED", "profiles.csv", "report.md"):
+        for stale in ("summary.json", "FAILED", "profiles.csv", "report.md", "instruments.csv"):
             (self.out / stale).unlink(missing_ok=True)
-        for d in ("dumps", "packing", "logs", "inputs"):
+        for d in ("dumps", "packing", "logs", "inputs", "vtk"):
             shutil.rmtree(self.out / d, ignore_errors=True)
         for png in self.out.glob("*.png"):
             png.unlink()
@@ -169,6 +169,7 @@ class Run:
         values, steps, every = piston_values(s, float(self.radius.min()), float(self.radius.max()))
         if "vtk" in active_effects(s, "piston"):
             (self.out / "vtk").mkdir(exist_ok=True)
+        self.thermo_every = values["thermo_every"]
         self.piston_log = self._stage(Stage("piston", "in.piston", values, total_steps=steps, processes=self.processes))
         self.piston_steps = steps
 
@@ -189,6 +190,8 @@ class Run:
             extra.update(self._fit(res, edges, z_p).as_dict())
         if "wall_heating" in on:
             extra.update(self._wall_heating(res))
+        if "stability_instruments" in on:
+            extra["stability"] = self._stability(on)
         self.wall["analysis"] = time.perf_counter() - t0
         self.summary = self._summary(extra, res, on)
         from .report import make_report
@@ -215,6 +218,34 @@ class Run:
         return fit_friction_length(xs, sz, sn, tw, delta_m=self.section.delta_m, mu_w=s["friction.tube_wall"],
                                    x_min_m=ex_p, x_max_m=float(z_p[-1] - ex_e))
 
+    def _stability(self, on) -> dict:
+        from .dumps import iter_dumps
+        from .stability import Limits, assess
+
+        s = self.scene
+        dissipative = any(k in on for k in ("damping", "grain_friction", "tube_wall_friction", "piston_friction",
+                                            "end_plate_friction", "rolling_resistance", "cohesion"))
+        inst = assess(iter_dumps(str(self.out / "dumps" / "dump.*.txt")), self.piston_log,
+                      section=self.section, lid_z_m=self.shrunk.lid_z_m, piston_speed_m_s=s["piston.speed_m_s"],
+                      dt_s=self.dt, thermo_every=self.thermo_every, youngs_modulus_pa=s["material.youngs_modulus_pa"],
+                      poisson_ratio=s["material.poisson_ratio"], density_kg_m3=s["material.density_kg_m3"],
+                      gravity_m_s2=s["pour.gravity_m_s2"] if "gravity" in on else 0.0, dissipative=dissipative,
+                      limits=Limits(s["numerics.max_energy_residual"], s["numerics.max_momentum_residual"],
+                                    s["numerics.max_overlap_over_radius"]),
+                      n_initial=self.packing_stats["n_particles"])
+        inst.write_csv(self.out / "instruments.csv")
+        out = inst.summary()
+        out["dissipation"] = ("closing term W - dKE - dU; residual = energy created (a drop of the cumulative "
+                              "dissipation, or a negative one)" if dissipative else
+                              "no dissipative effect is on: residual = |W - dKE - dU| / W")
+        log = self.piston_log
+        out["liggghts_timestep_over_rayleigh_max"] = float(np.max(log.column("dt_R")))
+        out["liggghts_timestep_over_hertz_max"] = float(np.max(log.column("dt_H")))
+        out["limits"] = {"energy_residual": s["numerics.max_energy_residual"],
+                         "momentum_residual": s["numerics.max_momentum_residual"],
+                         "max_overlap_over_radius": s["numerics.max_overlap_over_radius"]}
+        return out
+
     def _wall_heating(self, res) -> dict:
         """Wall surface temperature rise per slice from the sampled frictional flux (Duhamel)."""
         from .analytics import wall_temperature_rise_sampled
@@ -240,8 +271,11 @@ class Run:
     def _quasi_static(self) -> dict:
         """Piston speed against the bed's wave speed, from the piston stress-stroke curve."""
         s, log = self.scene, self.piston_log
-        step = log.column("Step").astype(float)
-        sigma_p = log.column("F_pist") / self.section.area_m2
+        from .stability import thermo_rows
+
+        step, f_pist = thermo_rows(log, "F_pist")
+        step = step.astype(float)
+        sigma_p = f_pist / self.section.area_m2
         travel = step * self.dt * s["piston.speed_m_s"]
         length = self.shrunk.lid_z_m - travel
         last = travel >= 0.75 * travel[-1]
@@ -289,7 +323,8 @@ class Run:
             "restitution": s["material.restitution"],
             "timestep_s": self.dt,
             "timestep_over_rayleigh": self.dt / rayleigh_time_s(float(np.min(self.radius)), rho, E, nu),
-            "timestep_over_hertz": self.dt / hertz_time_s(r, rho, E, nu, max(s["piston.speed_m_s"], 1e-6)),
+            "timestep_over_hertz": self.dt / hertz_time_s(r, rho, E, nu, max(s["piston.speed_m_s"], s["perturb.speed_m_s"])),
+            "steps_per_hertz_collision": hertz_time_s(r, rho, E, nu, max(s["piston.speed_m_s"], s["perturb.speed_m_s"])) / self.dt,
             "pour_timestep_s": self.dt_pour,
             "piston_force_final_n": float(f_p[-1]),
             **(self._forces() if "wall_forces" in on else {}),
@@ -300,6 +335,7 @@ class Run:
             "steps": dict(self.steps),
             "stage_wall_time_s": dict(self.wall),
             "processes": self.processes,
+            "stable": extra.get("stability", {}).get("stable", None),
             "effects": active_effects(s, "piston"),
             "profile_columns": profile_columns(on),
         }

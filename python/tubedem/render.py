@@ -37,7 +37,6 @@ VAR_DOCS = {
     "gravity": "m/s^2, gravity along -z",
     "v_insert": "m/s, initial downward speed of the inserted grains",
     "chunk_steps": "steps per settling check",
-    "max_chunks": "settling checks before giving up",
     "v_rest": "m/s, rms speed below which the bed is at rest",
     "seed": "insertion seed (prime > 10000)",
     "seed_template": "particle template seed (prime > 10000, distinct)",
@@ -46,6 +45,8 @@ VAR_DOCS = {
     "steps": "number of time steps",
     "piston_speed": "m/s, piston speed along -z",
     "dump_every": "steps between dumped frames",
+    "target_force": "N, the piston stage stops once the piston force exceeds it",
+    "max_chunks": "chunks of steps before giving up",
     "thermo_every": "steps between thermo lines",
     "skin": "m, neighbour-list skin",
 }
@@ -60,21 +61,21 @@ STAGE_DOC = {
 }
 
 
-def _models(on: dict, friction_effect: str | None, stage: str) -> str:
-    """Contact models of one contact family: normal, tangential, cohesion, rolling, keywords."""
+def _models(on: dict, friction_effect: str | None) -> tuple[str, str]:
+    """Contact models of one contact family (normal, tangential, cohesion, rolling) and the model
+    keywords, which LIGGGHTS wants after everything else on a wall/gran line."""
     tangential = "history" if friction_effect and friction_effect in on else "no_history"
     parts = ["model hertz", f"tangential {tangential}"]
     for name in ("cohesion", "rolling_resistance"):
         if name in on:
             parts.append(BY_NAME[name].pair_model)
-    if "damping" not in on:
-        parts.append("tangential_damping off")
-    return " ".join(parts)
+    return " ".join(parts), ("" if "damping" in on else "tangential_damping off")
 
 
 def _wall(on: dict, fix_id: str, friction_effect: str, wall: str) -> str:
-    kw = " ".join(e.wall_keywords[fix_id] for e in EFFECTS if e.name in on and fix_id in e.wall_keywords)
-    return f"fix {fix_id} all wall/gran {_models(on, friction_effect, '')} {wall}" + (f" {kw}" if kw else "")
+    models, keywords = _models(on, friction_effect)
+    kw = [e.wall_keywords[fix_id] for e in EFFECTS if e.name in on and fix_id in e.wall_keywords]
+    return " ".join([f"fix {fix_id} all wall/gran {models} {wall}", *kw, keywords]).rstrip()
 
 
 def dump_columns(on: dict) -> list[str]:
@@ -123,7 +124,7 @@ def render_stage(scene: Scene, stage: str, values: dict) -> str:
     if values.get("youngs_modulus", 0) > 1e9:   # LIGGGHTS refuses stiffer grains in SI without it
         body.append("hard_particles yes")
     body += ["include inputs/inc.materials", *_includes(on, ["rolling_resistance", "cohesion"]),
-             f"pair_style gran {_models(on, 'grain_friction', stage)}", "pair_coeff * *",
+             "pair_style gran " + " ".join(p for p in _models(on, "grain_friction") if p), "pair_coeff * *",
              "timestep ${dt}", "",
              _wall(on, "tube", "tube_wall_friction", "primitive type 2 zcylinder ${tube_radius} 0.0 0.0"),
              _wall(on, "bottom", "end_plate_friction", "primitive type 3 zplane 0.0")]
@@ -134,29 +135,35 @@ def render_stage(scene: Scene, stage: str, values: dict) -> str:
         body.append("include inputs/inc.insert")
     if stage == "piston":
         body += ["include inputs/inc.piston",
-                 f"fix pistonwall all wall/gran {_models(on, 'piston_friction', stage)} mesh n_meshes 1 meshes piston"]
+                 _wall(on, "pistonwall", "piston_friction", "mesh n_meshes 1 meshes piston")]
     body += ["fix integr all nve/sphere", ""]
-    body += _includes(on, ["per_atom_stress", "wall_forces", "wall_heating"])
+    body += _includes(on, ["per_atom_stress", "wall_forces", "wall_heating", "stability_instruments"])
     thermo = ["step", "atoms", "ke"]
     if stage in ("pour", "perturb"):
         body.append("variable vrms equal sqrt(2.0*ke/(mass(all)+1.0e-300))")
         thermo.append("v_vrms")
     else:
         thermo.append("v_F_pist")
-        for name in ("wall_forces", "wall_heating"):
+        for name in ("wall_forces", "wall_heating", "stability_instruments"):
             if name in on:
                 thermo += [f"v_{t}" for t in BY_NAME[name].thermo]
+    # with the instruments on, a lost grain is counted (containment), not a crash
+    lost = "ignore" if "stability_instruments" in on else "error"
     body += [f"thermo_style custom {' '.join(thermo)}", "thermo ${thermo_every}",
-             "thermo_modify lost error norm no", ""]
+             f"thermo_modify lost {lost} norm no format float %.15g", ""]
     if stage == "pour":
         body.append("include inputs/inc.settle")
     elif stage == "perturb":
         body += ["run ${steps}",
-                 "write_dump all custom ${out_dir}/perturbed.dump id type x y z vx vy vz radius modify sort id"]
+                 "write_dump all custom ${out_dir}/perturbed.dump id type x y z vx vy vz radius modify sort id "
+                 'format "%d %d %.17g %.17g %.17g %.17g %.17g %.17g %.17g"']
     else:
-        cols = " ".join(dump_columns(on))
-        body += [f"dump frames all custom ${{dump_every}} ${{out_dir}}/dumps/dump.*.txt {cols}",
-                 "dump_modify frames sort id", *_includes(on, ["vtk"]), "", "run ${steps}"]
+        cols = dump_columns(on)
+        # full double precision: overlaps of stiff grains are 1e-7 of their positions
+        fmt = " ".join("%d" if c in ("id", "type") else "%.17g" for c in cols)
+        body += [f"dump frames all custom ${{dump_every}} ${{out_dir}}/dumps/dump.*.txt {' '.join(cols)}",
+                 f'dump_modify frames sort id format "{fmt}"', *_includes(on, ["vtk"]), ""]
+        body.append("include inputs/inc.target" if "target_force" in values else "run ${steps}")
     return "\n".join(head + body) + "\n"
 
 

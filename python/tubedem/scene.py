@@ -90,9 +90,14 @@ SCHEMA: tuple[Key, ...] = (
     Key("perturb", "mean_free_paths", float, 2.0, "Perturbation time in mean free paths travelled at that speed (Borg & Vogler: 2).", lo=0),
 
     Key("piston", "speed_m_s", float, REQUIRED, "Constant piston speed (into the bed, along -z).", "m/s", lo=0, lo_open=True),
-    Key("piston", "stroke_m", float, REQUIRED, "Piston travel during the piston stage.", "m", lo=0, lo_open=True),
+    Key("piston", "stroke_m", float, REQUIRED, "Piston travel during the piston stage (the most, with a target stress).", "m", lo=0, lo_open=True),
+    Key("piston", "target_stress_pa", float, 0.0, "Stop the piston stage once the piston stress exceeds this (0: run the whole stroke).", "Pa", lo=0),
 
-    Key("numerics", "dt_fraction_rayleigh", float, 0.15, "Time step as a fraction of the Rayleigh time of the smallest grain.", lo=0, hi=0.35, lo_open=True),
+    Key("numerics", "dt_fraction_rayleigh", float, 0.15, "Time step as a fraction of the Rayleigh time of the smallest grain (above 0.35 refused unless numerics.allow_unsafe_timestep).", lo=0, hi=2.0, lo_open=True),
+    Key("numerics", "allow_unsafe_timestep", bool, False, "Run even with a step above 0.35 Rayleigh times or fewer than 10 steps per Hertz collision."),
+    Key("numerics", "max_energy_residual", float, 0.02, "Stability limit: energy budget residual over the piston work.", lo=0, lo_open=True),
+    Key("numerics", "max_momentum_residual", float, 0.02, "Stability limit: axial momentum residual over the piston impulse.", lo=0, lo_open=True),
+    Key("numerics", "max_overlap_over_radius", float, 0.05, "Stability limit: largest contact overlap over the grain radius.", lo=0, lo_open=True),
     Key("numerics", "processes", int, 0, "MPI processes for LIGGGHTS (0: one per core, at most 2 for small beds).", lo=0, hi=256),
 
     Key("output", "stress_profiles", bool, True, "Per-slice axial and radial stress and pressure (needs per-atom stress)."),
@@ -101,6 +106,7 @@ SCHEMA: tuple[Key, ...] = (
     Key("output", "friction_length_fit", bool, True, "Fit the Janssen decay length and compare with delta/(mu_w K) (needs both stress profiles)."),
     Key("output", "wall_heating", bool, False, "Frictional power per slice at the wall and the wall temperature it drives (Hill & Kapila section 5)."),
     Key("output", "vtk", bool, False, "VTK dumps of the grains (vtk/) at every frame."),
+    Key("output", "stability_checks", bool, True, "Energy budget, momentum balance, containment and overlap instruments (instruments.csv, summary.json stability)."),
     Key("output", "frames", int, 20, "Number of dumped frames of the piston stage (evenly spaced, plus the first).", lo=1, hi=100000),
     Key("output", "slice_width_m", float, 0.0, "Width of the averaging slices along z (0: one particle diameter).", "m", lo=0),
     Key("output", "fit_exclude_piston_m", float, 0.0, "Length next to the piston left out of the friction-length fit (0: two diameters).", "m", lo=0),
@@ -202,6 +208,7 @@ def _check_consistency(s: Scene) -> None:
         raise SceneError(f"scene key bed.length_m = {s['bed.length_m']:g}: must be at least two particle diameters (>= {2 * d:g} m)")
     if s["piston.stroke_m"] >= s["bed.length_m"]:
         raise SceneError(f"scene key piston.stroke_m = {s['piston.stroke_m']:g}: must be shorter than bed.length_m = {s['bed.length_m']:g}")
+    _check_timestep(s)
     if s["output.wall_heating"] and s["friction.tube_wall"] == 0:
         raise SceneError("scene key output.wall_heating = true: needs wall friction, but friction.tube_wall = 0; "
                          "allowed: wall_heating = false, or friction.tube_wall > 0")
@@ -210,6 +217,37 @@ def _check_consistency(s: Scene) -> None:
                          "friction.tube_wall = 0; allowed: friction_length_fit = false, or friction.tube_wall > 0")
     if s["output.slice_width_m"] > 0.5 * s["bed.length_m"]:
         raise SceneError(f"scene key output.slice_width_m = {s['output.slice_width_m']:g}: must be at most half of bed.length_m")
+
+
+MAX_DT_FRACTION_RAYLEIGH = 0.35
+MIN_STEPS_PER_HERTZ_COLLISION = 10.0
+
+
+def timestep_fractions(s: Scene) -> dict[str, float]:
+    """The piston-stage step of a scene against the Rayleigh time and the Hertz collision time."""
+    from .timestep import hertz_time_s, rayleigh_time_s
+
+    r, rho = s.particle_radius_m, s["material.density_kg_m3"]
+    E, nu = s["material.youngs_modulus_pa"], s["material.poisson_ratio"]
+    dt = s["numerics.dt_fraction_rayleigh"] * rayleigh_time_s(r, rho, E, nu)
+    v = max(s["piston.speed_m_s"], s["perturb.speed_m_s"])
+    t_h = hertz_time_s(r, rho, E, nu, v)
+    return {"timestep_s": dt, "timestep_over_rayleigh": s["numerics.dt_fraction_rayleigh"],
+            "timestep_over_hertz": dt / t_h, "steps_per_hertz_collision": t_h / dt,
+            "hertz_impact_speed_m_s": v}
+
+
+def _check_timestep(s: Scene) -> None:
+    if s["numerics.allow_unsafe_timestep"]:
+        return
+    f = timestep_fractions(s)
+    if f["timestep_over_rayleigh"] > MAX_DT_FRACTION_RAYLEIGH:
+        raise SceneError(f"scene key numerics.dt_fraction_rayleigh = {f['timestep_over_rayleigh']:g}: above the "
+                         f"stable limit; allowed: <= {MAX_DT_FRACTION_RAYLEIGH} (or numerics.allow_unsafe_timestep = true)")
+    if f["steps_per_hertz_collision"] < MIN_STEPS_PER_HERTZ_COLLISION:
+        raise SceneError(f"scene key numerics.dt_fraction_rayleigh = {f['timestep_over_rayleigh']:g}: only "
+                         f"{f['steps_per_hertz_collision']:.1f} steps per Hertz collision at {f['hertz_impact_speed_m_s']:g} m/s; "
+                         f"allowed: >= {MIN_STEPS_PER_HERTZ_COLLISION:g} steps (a smaller fraction, or numerics.allow_unsafe_timestep = true)")
 
 
 def load(path: str | Path) -> Scene:

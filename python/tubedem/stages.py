@@ -95,10 +95,17 @@ def piston_values(scene: Scene, radius_min_m: float, radius_max_m: float) -> tup
     dt = piston_dt(s, radius_min_m)
     steps = int(math.ceil(s["piston.stroke_m"] / (s["piston.speed_m_s"] * dt)))
     every = max(1, steps // s["output.frames"])
+    thermo = max(1, every // 5)
+    every = thermo * max(1, every // thermo)       # frames fall on thermo steps (the budgets need both)
     steps = every * int(math.ceil(steps / every))
-    return {"out_dir": ".", "data": "packing/packing.data", "piston_stl": "inputs/piston.stl",
-            **material_values(s, "piston", dt, radius_max_m), "piston_speed": s["piston.speed_m_s"],
-            "steps": steps, "dump_every": every, "thermo_every": max(1, every // 5)}, steps, every
+    values = {"out_dir": ".", "data": "packing/packing.data", "piston_stl": "inputs/piston.stl",
+              **material_values(s, "piston", dt, radius_max_m), "piston_speed": s["piston.speed_m_s"],
+              "steps": steps, "dump_every": every, "thermo_every": thermo}
+    if s["piston.target_stress_pa"] > 0:
+        values["target_force"] = s["piston.target_stress_pa"] * CircularSection(s["tube.diameter_m"]).area_m2
+        values["max_chunks"] = steps // every
+        del values["steps"]
+    return values, steps, every
 
 
 def nominal_values(scene: Scene) -> dict[str, dict]:
