@@ -128,7 +128,10 @@ def asymptotic_shock_pressure(mach_piston: float, law: CompactionLaw) -> float:
     hi = 1.0
     while g(hi) > 0.0:
         hi *= 2.0
-    return brentq(g, 1e-300, hi, xtol=1e-14, rtol=1e-13)
+    lo = min(1e-6, 0.5 * hi)
+    while g(lo) <= 0.0 and lo > 1e-200:  # g ~ y (W^2/c0^2 - 1) > 0 for small y
+        lo *= 0.01
+    return brentq(g, lo, hi, xtol=1e-14, rtol=1e-13)
 
 
 def janssen_stress_pa(x_m, sigma_piston_pa: float, length_m: float):
@@ -358,18 +361,63 @@ def wall_temperature_rise_duhamel(t_s, q_of_t: Callable[[float], float], b_w: fl
 
 def wall_temperature_rise_sampled(t_s, q_w_m2, b_w: float):
     """Duhamel integral for a sampled flux (q linear between samples, t_s[0] = 0): exact product
-    integration of the 1/sqrt(t - s) kernel; returns T_w - T0 at every sample time."""
+    integration of the 1/sqrt(t - s) kernel; returns T_w - T0 at every sample time. Uniform grids
+    use an FFT convolution (O(n log n)); others an O(n^2) sum in blocks of bounded memory."""
     t = np.asarray(t_s, float)
     q = np.asarray(q_w_m2, float)
     if t.ndim != 1 or t.shape != q.shape or t[0] != 0.0 or np.any(np.diff(t) <= 0.0):
         raise ValueError("t_s must start at 0 and increase strictly; q_w_m2 must match it")
-    slope = np.diff(q) / np.diff(t)
+    dt = np.diff(t)
+    if np.all(np.abs(dt - dt[0]) <= 1e-9 * dt[0]):
+        return _duhamel_uniform(q, float(dt[0])) / (b_w * math.sqrt(math.pi))
+    slope = np.diff(q) / dt
     alpha = q[:-1] - slope * t[:-1]
-    tn = t[:, None]
-    ta = np.clip(tn - t[None, :-1], 0.0, None)  # t_n - t_k
-    tb = np.clip(tn - t[None, 1:], 0.0, None)  # t_n - t_{k+1}
-    seg = (alpha + slope * tn) * 2.0 * (np.sqrt(ta) - np.sqrt(tb)) - slope * (2.0 / 3.0) * (ta**1.5 - tb**1.5)
-    return seg.sum(axis=1) / (b_w * math.sqrt(math.pi))
+    out = np.empty(t.size)
+    rows = max(1, 2_000_000 // max(t.size, 1))  # O(n^2) work in blocks of bounded memory
+    for i0 in range(0, t.size, rows):
+        tn = t[i0:i0 + rows, None]
+        ta = np.clip(tn - t[None, :-1], 0.0, None)  # t_n - t_k
+        tb = np.clip(tn - t[None, 1:], 0.0, None)  # t_n - t_{k+1}
+        seg = (alpha + slope * tn) * 2.0 * (np.sqrt(ta) - np.sqrt(tb)) - slope * (2.0 / 3.0) * (ta**1.5 - tb**1.5)
+        out[i0:i0 + rows] = seg.sum(axis=1)
+    return out / (b_w * math.sqrt(math.pi))
+
+
+def post_shock_wall_flux_w_m2(piston_speed_m_s: float, law: CompactionLaw, rho_solid_kg_m3: float,
+                              K: float, mu: float) -> dict:
+    """Frictional heat flux into the wall just behind the zero-friction shock (the constant state
+    the paper assumes "after the leading shock passes"): q_w = mu phi K Sigma u_p, SI units."""
+    from .compaction import kappa_from_lateral_ratio, sound_speed_m_s
+
+    kappa = kappa_from_lateral_ratio(K)
+    a0 = sound_speed_m_s(kappa, law.phi0 * rho_solid_kg_m3, law.S0_per_pa)
+    sw = zero_friction_shock(piston_speed_m_s / a0, law)
+    sigma = kappa * sw.pressure / law.S0_per_pa
+    phi = sw.phi(law.phi0)
+    return {"a0_m_s": a0, "mach_piston": piston_speed_m_s / a0, "shock_speed_m_s": sw.speed * a0,
+            "pressure_pa": sw.pressure / law.S0_per_pa, "axial_stress_pa": sigma, "phi": phi,
+            "q_w_m2": float(wall_heat_flux_w_m2(mu, phi, K, sigma, piston_speed_m_s))}
+
+
+def _duhamel_uniform(q, dt: float):
+    """int_0^{t_n} q(s) (t_n - s)^{-1/2} ds for q linear between uniform samples: a convolution of q
+    with the hat-function weights A(m) (rising half) + B(m) (falling half), m = n - k, minus the
+    missing rising half of the first sample. Differences of powers are written without cancellation."""
+    m = np.arange(q.size, dtype=float)
+    r0, r1 = np.sqrt(m), np.sqrt(m + 1.0)
+    d_sqrt = 1.0 / (r0 + r1)  # sqrt(m+1) - sqrt(m)
+    d_32 = (3.0 * m * m + 3.0 * m + 1.0) / (r1**3 + r0**3)  # (m+1)^1.5 - m^1.5
+    a = 2.0 * (m + 1.0) * d_sqrt - (2.0 / 3.0) * d_32
+    b = np.zeros_like(m)
+    # B(m) = (2/3)(m^1.5 - (m-1)^1.5) - 2 (m-1)(sqrt(m) - sqrt(m-1)), m >= 1: shift of the above
+    b[1:] = (2.0 / 3.0) * d_32[:-1] - 2.0 * (m[1:] - 1.0) * d_sqrt[:-1]
+    from scipy.signal import fftconvolve
+
+    w = a + b
+    conv = fftconvolve(q, w)[: q.size] if q.size > 64 else np.convolve(q, w)[: q.size]
+    out = math.sqrt(dt) * (conv - q[0] * a)
+    out[0] = 0.0
+    return out
 
 
 def time_to_melt_s(delta_t_k: float, b_w: float, q_w_m2: float | None = None,

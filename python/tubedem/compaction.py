@@ -55,6 +55,12 @@ class CompactionLaw(ABC):
     def pressure_pa(self, phi):
         """Pressure (Pa) at which the bed reaches solid fraction ``phi``."""
 
+    def dphi_dp(self, p_pa):
+        """d phi/dp (1/Pa) at pressure ``p_pa`` (from dp~/dpsi)."""
+        p = np.asarray(p_pa, float)
+        psi = self.psi(self.S0_per_pa * p)
+        return -self.S0_per_pa * (self.phi0 / psi) / psi / self.dpt_dpsi(psi)
+
     # dimensionless forms (p~ = S0 p, psi = phi0/phi) -----------------------------------------
     def psi(self, pt):
         """Specific volume ratio rho0/rho at dimensionless pressure ``pt``."""
@@ -112,6 +118,10 @@ class HillKapilaLaw(CompactionLaw):
         phi = np.asarray(phi, float)
         return (self.eps**2 / (1.0 - phi) - self.eps) / self.slope_per_pa
 
+    def dphi_dp(self, p_pa):
+        p = np.asarray(p_pa, float)
+        return self.slope_per_pa * self.eps**2 / (self.eps + self.slope_per_pa * p) ** 2
+
     def psi(self, pt):
         return self.phi0 + self.eps**2 / (self.eps + np.asarray(pt, float))
 
@@ -134,7 +144,8 @@ class TabulatedLaw(CompactionLaw):
 
     The first row is the initial state (phi0 = phi[0]); pressures are measured from it, so a DEM
     table starting at a preload p_ref has p_ref subtracted (kept as ``p_ref_pa``). S0 defaults to
-    the interpolant's slope at the first row divided by phi0 (override with ``S0_per_pa``: for a
+    the interpolant's slope at the first row (or the first secant if PCHIP's end slope vanishes)
+    divided by phi0 (override with ``S0_per_pa``: for a
     Hertzian bed the zero-load slope is ill-defined and a0 must be taken at the preload).
     Beyond the last row phi follows a hyperbolic tail matching value and slope and tending to
     ``phi_limit`` (default 1); below the first row it is extended linearly (tension, only met in
@@ -164,6 +175,8 @@ class TabulatedLaw(CompactionLaw):
         self.phi0 = float(f[0])
         self._phi_limit = float(phi_limit)
         slope0 = float(self._df(0.0))
+        if not slope0 > 0.0:  # PCHIP's one-sided end slope can vanish; fall back to the secant
+            slope0 = float((f[1] - f[0]) / (self._p[1] - self._p[0]))
         self._slope0 = slope0
         self.S0_per_pa = float(S0_per_pa) if S0_per_pa is not None else slope0 / self.phi0
         if not self.S0_per_pa > 0.0:

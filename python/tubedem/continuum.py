@@ -9,7 +9,8 @@ Staggered finite volumes (psi in cells, M at nodes; conservative, so captured sh
 conditions) are advanced with the L-stable two-stage SDIRK scheme; each stage is one tridiagonal
 Newton solve in the nodal velocities. The implicit step is essential: the Lagrangian sound speed
 Z = sqrt(-dp/dpsi) grows as e^{M_p t/eps} at the piston, so the step is set by the shock region
-only. Only the disturbed part of the tube (plus a buffer) is solved.
+only. Only the disturbed part of the tube (plus a buffer) is solved. As in the paper, the friction
+term assumes the bed slides forward (u >= 0), which holds behind the leading shock.
 """
 from __future__ import annotations
 
@@ -17,7 +18,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.linalg import solve_banded
+from scipy.linalg.lapack import dgtsv
 
 from .analytics import zero_friction_shock
 from .compaction import CompactionLaw
@@ -61,6 +62,13 @@ class ContinuumSolution:
     @property
     def x_cells(self) -> np.ndarray:
         return 0.5 * (self.x_nodes[:, 1:] + self.x_nodes[:, :-1])
+
+    def dimensional(self, scaling) -> dict:
+        """Profiles in SI units with a ``tubedem.compaction.Scaling``: t_s, h_m, x_m, p_pa,
+        sigma_pa (axial stress kappa p), u_m_s."""
+        return {"t_s": self.times * scaling.time_s, "h_m": self.h_nodes * scaling.length_m,
+                "x_m": self.x_nodes * scaling.length_m, "p_pa": self.p * scaling.pressure_pa,
+                "sigma_pa": self.p * scaling.axial_stress_pa, "u_m_s": self.M * scaling.speed_m_s}
 
     def shock_at(self, t: float) -> tuple[float, float]:
         """Tracked (Lagrangian shock position, shock pressure) interpolated to time t."""
@@ -123,12 +131,12 @@ class _Stepper:
             ds = dp * r_dh + dq
             dpd = dp * r_dh
             res = m[1:n] - bm[1:n] + r_dh * (s[1:] - s[:-1]) + acf * (p[:-1] + p[1:])
-            ab = np.empty((3, n - 1))
-            ab[1] = 1.0 - r_dh * (ds[1:] + ds[:-1]) + acf * (dpd[:-1] - dpd[1:])
-            ab[0, 1:] = r_dh * ds[1:-1] + acf * dpd[1:-1]
-            ab[2, :-1] = r_dh * ds[1:-1] - acf * dpd[1:-1]
-            ab[0, 0] = ab[2, -1] = 0.0
-            delta = solve_banded((1, 1), ab, -res, check_finite=False)
+            diag = 1.0 - r_dh * (ds[1:] + ds[:-1]) + acf * (dpd[:-1] - dpd[1:])
+            upper = r_dh * ds[1:-1] + acf * dpd[1:-1]
+            lower = r_dh * ds[1:-1] - acf * dpd[1:-1]
+            *_, delta, info = dgtsv(lower, diag, upper, -res, 1, 1, 1, 1)
+            if info != 0 or not np.all(np.isfinite(delta)):
+                return None
             step = np.zeros(n + 1)
             step[1:n] = delta
             dpsi = r_dh * np.diff(step)
@@ -201,14 +209,15 @@ def locate_shock(h_cells, p, t, dh, friction=1.0, c0=1.0):
         if not math.isfinite(hs_new):
             break
         hs = hs_new
-        y = float(p[jb]) * math.exp(-slope * (hs - h_cells[jb]))
+        y = float(p[jb]) * math.exp(-min(max(slope * (hs - h_cells[jb]), -0.5), 0.5))
     return float(hs), y
 
 
 def solve_piston(law: CompactionLaw, mach_piston: float, t_end: float, *, friction: float = 1.0,
                  n_cells: int = 2000, length: float | None = None, output_times=None,
                  cfl: float = 1.0, dt_max: float | None = None, c_quad: float = 1.0,
-                 c_lin: float = 1.0, tol: float = 1e-10, buffer_cells: int = 96) -> ContinuumSolution:
+                 c_lin: float = 1.0, tol: float = 1e-10, buffer_cells: int = 96,
+                 max_steps: int = 200_000) -> ContinuumSolution:
     """Impulsively started piston at constant Mach ``mach_piston`` into a bed at rest (dimensionless).
 
     The tube h~ in [0, length] (default: 5% beyond the zero-friction shock, the fastest wave) is cut
@@ -266,6 +275,8 @@ def solve_piston(law: CompactionLaw, mach_piston: float, t_end: float, *, fricti
         guess = None
         if m_prev is not None and m_prev.size == n_act + 1:
             guess = m[:n_act + 1] + (dt / dt_prev) * (m[:n_act + 1] - m_prev)
+        if n_steps >= max_steps:
+            raise RuntimeError(f"more than {max_steps} steps before t = {out_t[i_out]:.6g}")
         res = stepper.step(psi[:n_act], m[:n_act + 1], dt, m_tol, guess)
         if res is None:
             dt_scale *= 0.5
@@ -289,7 +300,7 @@ def solve_piston(law: CompactionLaw, mach_piston: float, t_end: float, *, fricti
         p_act = law.pt_of_psi(psi[:n_act])
         hs, y = locate_shock(h_cells[:n_act], p_act, t, dh, friction, c0)
         if math.isfinite(hs):
-            y_front = y
+            y_front = min(y, sw.pressure)  # friction only weakens the leading shock
         hist_t.append(t)
         hist_h.append(hs)
         hist_y.append(y)
