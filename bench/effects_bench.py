@@ -46,7 +46,8 @@ def main() -> int:
     variants = {
         "minimal": variant(base, friction__particle=0.0, friction__tube_wall=0.0, material__restitution=1.0,
                            output__stress_profiles=False, output__wall_stress_profiles=False,
-                           output__velocity_profiles=False, output__friction_length_fit=False),
+                           output__velocity_profiles=False, output__friction_length_fit=False,
+                           output__stability_checks=False),
         "default": base,
         "all_effects": variant(base, friction__piston=0.3, friction__end_plate=0.3,
                                physics__rolling_friction=0.05, physics__cohesion_energy_density_j_m3=1e3,
@@ -73,11 +74,13 @@ def main() -> int:
             shutil.copy(work / "packing_run/packing/packing.data", d / "packing/packing.data")
             write_piston(d / "inputs/piston.stl", run.shrunk.lid_z_m, run.section.radius_m)
             values, _, every = piston_values(scene, float(run.radius.min()), float(run.radius.max()))
+            values.pop("target_force", None), values.pop("max_chunks", None)
             values["steps"] = args.steps
             if name == "all_outputs_every_step":
                 values["dump_every"], values["thermo_every"] = 1, 1
-            else:
-                values["dump_every"] = max(1, args.steps // 20)
+            else:                       # 20 frames; thermo steps divide the frame interval
+                values["dump_every"] = max(5, args.steps // 20)
+                values["thermo_every"] = values["dump_every"] // 5
             stage = Stage("piston", "in.piston", {}, processes=args.processes,
                           script_text=render_stage(scene, "piston", values))
             log = Liggghts(d, progress=False).run(stage)

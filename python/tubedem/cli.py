@@ -33,7 +33,8 @@ def _cmd_run(args) -> int:
         digest.update({k: st[k] for k in ("energy_residual_max", "momentum_residual_max", "max_overlap_over_radius")})
     print(json.dumps(digest | {"stage_wall_time_s": summary["stage_wall_time_s"], "run_dir": str(out)}, indent=2))
     if summary.get("stable") is False:
-        bad = ", ".join(f"{k} from frame {v['frame']} (step {v['step']})" for k, v in summary["stability"]["violations"].items())
+        bad = ", ".join(f"{k} from frame {v['frame']} (step {v['step']})" if k != "engine" else f"LIGGGHTS stopped at step {v['step']}"
+                        for k, v in summary["stability"]["violations"].items())
         print(f"tubedem: run is unstable: {bad}; see {out}/instruments.csv", file=sys.stderr)
         return 3
     return 0
@@ -128,6 +129,12 @@ def main(argv=None) -> int:
         msg = str(exc)
         print(f"tubedem: {msg}", file=sys.stderr)
         return 2 if "not on PATH" in msg else 1
+    except Exception as exc:
+        from .pipeline import StabilityError
+        if isinstance(exc, StabilityError):
+            print(f"tubedem: {exc}", file=sys.stderr)
+            return 3
+        raise
     except KeyboardInterrupt:
         print("tubedem: interrupted", file=sys.stderr)
         return 130

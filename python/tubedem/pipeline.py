@@ -21,7 +21,8 @@ from . import __version__
 from .compare import fit_friction_length
 from .dumps import iter_dumps, read_dump
 from .effects import active_effects
-from .engine import Liggghts, Stage
+from .engine import EngineError, Liggghts, Stage
+from .logs import read_log
 from .geometry import CircularSection
 from .logs import Log
 from .packing import (max_overlap_over_radius, mean_free_path_m, random_velocities,
@@ -43,6 +44,10 @@ def _processes(scene: Scene, n_particles: int) -> int:
 def _box(section: CircularSection, z_top: float):
     h = 1.05 * section.radius_m
     return [(-h, h), (-h, h), (-1e-4, z_top)]
+
+
+class StabilityError(RuntimeError):
+    """A stage blew up (grains lost, NaN); the message names the stage."""
 
 
 class Run:
@@ -109,9 +114,19 @@ class Run:
         self.dt_pour = info["dt_s"]
 
     # -- stage 1b: shrink ---------------------------------------------------------------------
+    def _check_bed(self, f, stage: str, n: int) -> None:
+        """A stage that lost grains or produced NaN cannot feed the next one."""
+        if f.n_atoms != n or f.has_nonfinite():
+            raise StabilityError(f"stage {stage} is unstable: {f.n_atoms} of {n} grains left, non-finite "
+                                 f"columns {f.nonfinite_columns() or 'none'}; see {self.out / 'logs'}")
+
     def shrink(self) -> None:
         s = self.scene
         f = read_dump(self.out / "packing" / "poured.dump")[-1]
+        if f.n_atoms < 0.99 * self.n:
+            raise PackingError(f"scene key bed.solid_fraction = {s['bed.solid_fraction']:g}: the pour placed only "
+                               f"{f.n_atoms} of {self.n} grains; allowed: a longer tube.diameter_m or fewer grains")
+        self._check_bed(f, "pour", f.n_atoms)
         self.poured = f
         sh = shrink_to_solid_fraction(f["z"], f["radius"], self.section.area_m2, s["bed.solid_fraction"])
         self.shrunk = sh
@@ -136,6 +151,7 @@ class Run:
         if steps:
             self._stage(Stage("perturb", "in.perturb", values, total_steps=steps, processes=self.processes))
             f = read_dump(self.out / "packing" / "perturbed.dump")[-1]
+            self._check_bed(f, "perturb", self.poured.n_atoms)
         else:
             f = self.poured
             f.columns["radius"] = self.radius
@@ -170,7 +186,17 @@ class Run:
         if "vtk" in active_effects(s, "piston"):
             (self.out / "vtk").mkdir(exist_ok=True)
         self.thermo_every = values["thermo_every"]
-        self.piston_log = self._stage(Stage("piston", "in.piston", values, total_steps=steps, processes=self.processes))
+        self.piston_error = None
+        try:
+            self.piston_log = self._stage(Stage("piston", "in.piston", values, total_steps=steps,
+                                                processes=self.processes))
+        except EngineError as exc:
+            # a blow-up is what the instruments are for: assess the frames written before it
+            if "stability_instruments" not in active_effects(s, "piston") or not any((self.out / "dumps").iterdir()):
+                raise
+            self.piston_error = str(exc)
+            self.piston_log = read_log(self.out / "logs" / "log.piston")
+            self.wall["piston"] = None
         self.piston_steps = steps
 
     # -- stage 3 and 4: profiles and comparison -----------------------------------------------
@@ -186,12 +212,17 @@ class Run:
         write_profiles_csv(res, self.out / "profiles.csv", time_per_step_s=self.dt, columns=profile_columns(on))
         z_p = lid - s["piston.speed_m_s"] * res.timesteps * self.dt
         extra = {}
-        if s["output.friction_length_fit"]:
+        if s["output.friction_length_fit"] and not self.piston_error:
             extra.update(self._fit(res, edges, z_p).as_dict())
         if "wall_heating" in on:
             extra.update(self._wall_heating(res))
         if "stability_instruments" in on:
             extra["stability"] = self._stability(on)
+            if self.piston_error:
+                st = extra["stability"]
+                st["stable"] = False
+                st["violations"]["engine"] = {"frame": None, "step": int(self.piston_log.column("Step")[-1]),
+                                              "error": self.piston_error}
         self.wall["analysis"] = time.perf_counter() - t0
         self.summary = self._summary(extra, res, on)
         from .report import make_report

@@ -23,6 +23,9 @@ VAR_DOCS = {
     "fill_z_hi": "m, top of the insertion region",
     "n_particles": "number of grains",
     "radius": "m, radius of the poured grains (shrunk later)",
+    "radius_small": "m, radius of the small poured grains (shrunk later)",
+    "large_mass_fraction": "share of the solid mass in large grains",
+    "seed_template_small": "small-grain template seed (prime > 10000, distinct)",
     "density": "kg/m^3, grain density",
     "youngs_modulus": "Pa, Young's modulus of every type",
     "poisson": "Poisson's ratio of every type",
@@ -132,7 +135,7 @@ def render_stage(scene: Scene, stage: str, values: dict) -> str:
         body.append(_wall({k: v for k, v in on.items() if k != "wall_forces"}, "lid", "", "primitive type 3 zplane ${lid_z}"))
     body += _includes(on, ["gravity"])
     if stage == "pour":
-        body.append("include inputs/inc.insert")
+        body.append("include inputs/inc.insert_bidisperse" if "radius_small" in values else "include inputs/inc.insert")
     if stage == "piston":
         body += ["include inputs/inc.piston",
                  _wall(on, "pistonwall", "piston_friction", "mesh n_meshes 1 meshes piston")]
@@ -147,8 +150,9 @@ def render_stage(scene: Scene, stage: str, values: dict) -> str:
         for name in ("wall_forces", "wall_heating", "stability_instruments"):
             if name in on:
                 thermo += [f"v_{t}" for t in BY_NAME[name].thermo]
-    # with the instruments on, a lost grain is counted (containment), not a crash
-    lost = "ignore" if "stability_instruments" in on else "error"
+    # with the instruments on, a lost grain is counted (containment), not a crash; the pour is
+    # checked by Python (LIGGGHTS miscounts a two-size insertion and reports a false loss)
+    lost = "ignore" if "stability_instruments" in on or stage == "pour" else "error"
     body += [f"thermo_style custom {' '.join(thermo)}", "thermo ${thermo_every}",
              f"thermo_modify lost {lost} norm no format float %.15g", ""]
     if stage == "pour":

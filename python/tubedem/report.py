@@ -110,7 +110,7 @@ def report_markdown(s: dict, plots: list[Path]) -> str:
         row("time step (s)", "timestep_s", "{:.3g}"),
         row("time step / Rayleigh time", "timestep_over_rayleigh", "{:.3f}"),
     ]
-    walls = ", ".join(f"{k} {v:.1f} s" for k, v in s["stage_wall_time_s"].items())
+    walls = ", ".join(f"{k} {v:.1f} s" for k, v in s["stage_wall_time_s"].items() if v is not None)
     lines = [f"# tubedem run: {s['scene']}", "", head, "", "| quantity | value |", "|---|---|",
              *[r for r in rows if r], f"| wall time per stage | {walls} |", "",
              "Effects on in the piston stage: " + ", ".join(f"{k} ({v})" for k, v in s.get("effects", {}).items()), ""]

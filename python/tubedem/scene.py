@@ -77,6 +77,8 @@ SCHEMA: tuple[Key, ...] = (
 
     Key("bed", "particle_diameter_m", float, REQUIRED, "Grain diameter in the piston stage (after shrinking).", "m", lo=0, lo_open=True),
     Key("bed", "length_m", float, REQUIRED, "Bed length at the target solid fraction (end plate to piston).", "m", lo=0, lo_open=True),
+    Key("bed", "size_ratio", float, 1.0, "Diameter of the large grains over that of the small ones (1: monodisperse; bed.particle_diameter_m is the large one).", lo=1.0, hi=10.0),
+    Key("bed", "large_volume_fraction", float, 0.5, "Share of the solid volume in large grains when bed.size_ratio > 1.", lo=0.0, hi=1.0, lo_open=True, hi_open=True),
     Key("bed", "solid_fraction", float, REQUIRED, "Target solid fraction phi0 of the bed after pour-and-shrink.", lo=0.05, hi=0.74, lo_open=True),
 
     Key("pour", "youngs_modulus_pa", float, 5e6, "Grain modulus while pouring (only the geometry of the poured bed is kept).", "Pa", lo=5e6),
@@ -140,6 +142,10 @@ class Scene:
     @property
     def particle_radius_m(self) -> float:
         return 0.5 * self.values["bed.particle_diameter_m"]
+
+    @property
+    def small_radius_m(self) -> float:
+        return self.particle_radius_m / self.values["bed.size_ratio"]
 
     @property
     def slice_width_m(self) -> float:
@@ -227,7 +233,7 @@ def timestep_fractions(s: Scene) -> dict[str, float]:
     """The piston-stage step of a scene against the Rayleigh time and the Hertz collision time."""
     from .timestep import hertz_time_s, rayleigh_time_s
 
-    r, rho = s.particle_radius_m, s["material.density_kg_m3"]
+    r, rho = s.small_radius_m, s["material.density_kg_m3"]
     E, nu = s["material.youngs_modulus_pa"], s["material.poisson_ratio"]
     dt = s["numerics.dt_fraction_rayleigh"] * rayleigh_time_s(r, rho, E, nu)
     v = max(s["piston.speed_m_s"], s["perturb.speed_m_s"])

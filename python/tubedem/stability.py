@@ -143,6 +143,7 @@ def assess(frames, log: Log, *, section: CircularSection, lid_z_m: float, piston
     steps_t, ke = thermo_rows(log, "E_kin")
     erot, pz = thermo_rows(log, "E_rot")[1], thermo_rows(log, "P_z")[1]
     thermo = {int(s): k for k, s in enumerate(steps_t.tolist())}
+    frames = [f for f in frames if int(f.timestep) in thermo]   # a crashed run may dump past its last thermo line
     total_piston_impulse = max(abs(v) for v in _cumulative(log, "Fp_blk", thermo_every, dt_s).values()) or 1e-300
 
     inst = Instruments()

@@ -18,11 +18,29 @@ FILL_VOLUME_FRACTION = 0.22   # grains per insertion-region volume: insert/pack 
 POUR_DT_FRACTION = 0.15       # pour time step, in Rayleigh times of the soft pour material
 
 
-def seeds(seed: int) -> dict[str, int]:
-    """Three distinct primes above 10000, as LIGGGHTS' insertion fixes require."""
+def seeds(seed: int, bidisperse: bool = False) -> dict[str, int]:
+    """Distinct primes above 10000, as LIGGGHTS' insertion fixes require."""
     a = next_prime(seed)
     b = next_prime(a + 1)
-    return {"seed": a, "seed_template": b, "seed_distribution": next_prime(b + 1)}
+    c = next_prime(b + 1)
+    out = {"seed": a, "seed_template": b, "seed_distribution": c}
+    if bidisperse:
+        out["seed_template_small"] = next_prime(c + 1)
+    return out
+
+
+def grain_counts(scene: Scene, length_m: float | None = None) -> tuple[int, int]:
+    """(large, small) grain counts filling the bed at phi0; small is 0 for a monodisperse bed."""
+    s = scene
+    sec = CircularSection(s["tube.diameter_m"])
+    volume = s["bed.solid_fraction"] * sec.area_m2 * (length_m or s["bed.length_m"])
+    if s["bed.size_ratio"] == 1.0:
+        return particle_count(s["bed.solid_fraction"], sec.area_m2, length_m or s["bed.length_m"],
+                              s["bed.particle_diameter_m"]), 0
+    f = s["bed.large_volume_fraction"]
+    n_large = max(1, round(f * volume / float(sphere_volume(s.particle_radius_m))))
+    n_small = max(1, round((1 - f) * volume / float(sphere_volume(s.small_radius_m))))
+    return int(n_large), int(n_small)
 
 
 def material_values(scene: Scene, stage: str, dt: float, radius_max: float) -> dict:
@@ -53,16 +71,19 @@ def pour_values(scene: Scene) -> tuple[dict, dict]:
     s = scene
     sec = CircularSection(s["tube.diameter_m"])
     phi0 = s["bed.solid_fraction"]
-    n = particle_count(phi0, sec.area_m2, s["bed.length_m"], s["bed.particle_diameter_m"])
+    n_large, n_small = grain_counts(s)
+    n = n_large + n_small
     r_pour = pour_radius_m(s.particle_radius_m, phi0)
+    r_pour_small = r_pour / s["bed.size_ratio"]
     r_fill = sec.radius_m - 1.02 * r_pour
     if r_fill <= 0.5 * r_pour:
         raise SceneError(f"scene key tube.diameter_m = {sec.diameter_m:g}: too narrow to pour grains of "
                          f"{2 * r_pour:g} m (the pour diameter for this phi0); allowed: > {2 * (1.02 + 0.5) * r_pour:g}")
-    fill_h = n * float(sphere_volume(r_pour)) / (math.pi * r_fill**2 * FILL_VOLUME_FRACTION)
+    solid = n_large * float(sphere_volume(r_pour)) + n_small * float(sphere_volume(r_pour_small))
+    fill_h = solid / (math.pi * r_fill**2 * FILL_VOLUME_FRACTION)
     fill_lo = 1.5 * r_pour
     box_height = fill_lo + fill_h + 3.0 * r_pour
-    dt = POUR_DT_FRACTION * rayleigh_time_s(r_pour, s["material.density_kg_m3"], s["pour.youngs_modulus_pa"],
+    dt = POUR_DT_FRACTION * rayleigh_time_s(r_pour_small, s["material.density_kg_m3"], s["pour.youngs_modulus_pa"],
                                             s["material.poisson_ratio"])
     chunk = max(100, int(round(0.005 / dt)))
     max_chunks = max(1, int(math.ceil(s["pour.max_time_s"] / (chunk * dt))))
@@ -70,7 +91,10 @@ def pour_values(scene: Scene) -> tuple[dict, dict]:
               "box_height": box_height, "fill_z_lo": fill_lo, "fill_z_hi": fill_lo + fill_h, "n_particles": n,
               "radius": r_pour, "density": s["material.density_kg_m3"], "v_insert": 0.5,
               "chunk_steps": chunk, "max_chunks": max_chunks, "v_rest": s["pour.rest_speed_m_s"],
-              **seeds(s["scene.seed"]), "thermo_every": max(1, chunk // 4)}
+              **seeds(s["scene.seed"], bidisperse=n_small > 0), "thermo_every": max(1, chunk // 4)}
+    if n_small:
+        values["radius_small"] = r_pour_small
+        values["large_mass_fraction"] = s["bed.large_volume_fraction"]
     return values, {"n_particles": n, "radius_pour_m": r_pour, "dt_s": dt, "max_steps": chunk * max_chunks}
 
 
@@ -112,10 +136,10 @@ def nominal_values(scene: Scene) -> dict[str, dict]:
     """Every stage's variables for the nominal bed (requested diameter, length, phi0)."""
     from .packing import mean_free_path_m
 
-    r = scene.particle_radius_m
+    r, r_small = scene.particle_radius_m, scene.small_radius_m
     sec = CircularSection(scene["tube.diameter_m"])
-    n = particle_count(scene["bed.solid_fraction"], sec.area_m2, scene["bed.length_m"], 2 * r)
+    n = sum(grain_counts(scene))
     mfp = mean_free_path_m(n / (sec.area_m2 * scene["bed.length_m"]), 2 * r)
     return {"pour": pour_values(scene)[0],
-            "perturb": perturb_values(scene, r, r, scene["bed.length_m"], mfp)[0],
-            "piston": piston_values(scene, r, r)[0]}
+            "perturb": perturb_values(scene, r_small, r, scene["bed.length_m"], mfp)[0],
+            "piston": piston_values(scene, r_small, r)[0]}
