@@ -22,7 +22,8 @@ def _cmd_run(args) -> int:
     scene = load(args.scene)
     out = args.out or f"results/{scene['scene.name']}"
     echo = (lambda *a, **k: None) if args.quiet else (lambda msg: print(msg, file=sys.stderr))
-    summary = Run(scene, out, progress=None if not args.no_progress else False, echo=echo).execute()
+    run = Run(scene, out, progress=None if not args.no_progress else False, echo=echo)
+    summary = run.resume() if args.resume else run.execute()
     keys = ["n_particles", "phi0", "K", "mu_mobilised", "friction_length_fit_m", "friction_length_theory_m",
             "friction_length_rel_error", "friction_length_mobilised_rel_error", "piston_mach",
             "force_balance_rel_error"]
@@ -87,6 +88,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--out", help="run directory (default results/<scene name>)")
     r.add_argument("--quiet", action="store_true", help="print only the final JSON")
     r.add_argument("--no-progress", action="store_true", help="no progress bar even on a terminal")
+    r.add_argument("--resume", action="store_true",
+                   help="continue a killed piston stage in --out from its newest restart file")
     r.set_defaults(func=_cmd_run)
     p = sub.add_parser("report", help="redraw the plots and report.md of a finished run directory")
     p.add_argument("run_dir")

@@ -114,6 +114,9 @@ EFFECTS: tuple[Effect, ...] = (
     Effect("stability_instruments", "energy and momentum budget every step, time-step check (check/timestep/gran)",
            lambda s, st: _key(s, "output.stability_checks", bool) if st == "piston" else None,
            include="inc.budget", thermo=("E_kin", "E_rot", "P_z", "W_blk", "Fp_blk", "Fe_blk", "Ft_blk", "dt_R", "dt_H")),
+    Effect("restart_files", "LIGGGHTS restart files of the piston stage, to resume a killed run",
+           lambda s, st: _key(s, "output.restart_every_frames", lambda v: v > 0) if st == "piston" else None,
+           include="inc.restart"),
     Effect("vtk", "VTK dumps of the grains for ParaView",
            lambda s, st: _key(s, "output.vtk", bool) if st == "piston" else None, include="inc.vtk"),
 )

@@ -28,7 +28,7 @@ from .logs import Log
 from .packing import (max_overlap_over_radius, mean_free_path_m, random_velocities,
                       shrink_to_solid_fraction, write_data, PackingError)
 from .render import profile_columns, render_stage
-from .scene import Scene
+from .scene import Scene, SceneError
 from .stages import perturb_values, piston_dt, piston_values, pour_values
 from .slices import SliceAverager, write_profiles_csv
 from .stl import write_piston
@@ -39,6 +39,17 @@ def _processes(scene: Scene, n_particles: int) -> int:
     if p > 0:
         return p
     return 2 if n_particles >= 1500 and (os.cpu_count() or 1) >= 2 else 1
+
+
+def _join_logs(before: Log, after: Log, step: int) -> Log:
+    """The thermo of a killed run up to ``step`` followed by that of its resumed continuation."""
+    def upto(run):
+        keep = run["Step"] <= step
+        return {k: v[keep] for k, v in run.items()}
+    runs = [r for r in (upto(r) for r in before.runs) if len(r["Step"])] + after.runs
+    return Log(runs=runs, loop_times_s=before.loop_times_s + after.loop_times_s, warnings=before.warnings + after.warnings,
+               errors=after.errors, n_procs=after.n_procs, n_steps=before.n_steps + after.n_steps,
+               n_atoms_per_run=before.n_atoms_per_run + after.n_atoms_per_run, version=after.version)
 
 
 def _box(section: CircularSection, z_top: float):
@@ -77,11 +88,49 @@ class Run:
             raise
         return self.summary
 
+    # -- resuming a killed piston stage from its latest restart file ----------------------------
+    STATE = ("n", "dt", "dt_pour", "processes", "mfp", "perturb_time_s", "packing_stats", "wall", "steps")
+
+    def _save_state(self) -> None:
+        state = {k: getattr(self, k) for k in self.STATE}
+        state["shrunk"] = {"factor": self.shrunk.factor, "solid_fraction": self.shrunk.solid_fraction,
+                           "lid_z_m": self.shrunk.lid_z_m, "poured_solid_fraction": self.shrunk.poured_solid_fraction}
+        (self.out / "packing" / "state.json").write_text(json.dumps(state, indent=1) + "\n")
+
+    def resume(self) -> dict:
+        """Continue the piston stage from the newest restart file, then analyse every frame."""
+        from types import SimpleNamespace
+        from .packing import read_data
+
+        state_file = self.out / "packing" / "state.json"
+        restarts = sorted((self.out / "restart").glob("piston.*.restart"), key=lambda p: int(p.name.split(".")[1])) \
+            if (self.out / "restart").is_dir() else []
+        if not state_file.is_file() or not restarts:
+            raise SceneError(f"run directory {self.out}: nothing to resume (needs packing/state.json and a restart "
+                             f"file; allowed: a run of a scene with output.restart_every_frames > 0)")
+        if (self.out / "inputs" / "scene.toml").read_text() != (self.scene.text or ""):
+            raise SceneError(f"run directory {self.out}: was run with another scene (inputs/scene.toml); "
+                             f"allowed: the same scene file")
+        state = json.loads(state_file.read_text())
+        for k in self.STATE:
+            setattr(self, k, state[k])
+        self.shrunk = SimpleNamespace(**state["shrunk"])
+        self.radius = read_data(self.out / "packing" / "packing.data")["radius"]
+        for stale in ("summary.json", "FAILED", "profiles.csv", "report.md", "instruments.csv"):
+            (self.out / stale).unlink(missing_ok=True)
+        try:
+            self.piston(restart_file=restarts[-1])
+            self.analyse()
+        except BaseException as exc:
+            (self.out / "FAILED").write_text(f"{exc.__class__.__name__}: {exc}\n")
+            raise
+        return self.summary
+
     def _prepare_dir(self) -> None:
         self.out.mkdir(parents=True, exist_ok=True)
         for stale in ("summary.json", "FAILED", "profiles.csv", "report.md", "instruments.csv"):
             (self.out / stale).unlink(missing_ok=True)
-        for d in ("dumps", "packing", "logs", "inputs", "vtk"):
+        for d in ("dumps", "packing", "logs", "inputs", "vtk", "restart"):
             shutil.rmtree(self.out / d, ignore_errors=True)
         for png in self.out.glob("*.png"):
             png.unlink()
@@ -89,10 +138,10 @@ class Run:
             (self.out / d).mkdir()
         (self.out / "inputs" / "scene.toml").write_text(self.scene.text or "")
 
-    def _stage(self, stage: Stage) -> Log:
+    def _stage(self, stage: Stage, restart_file: str | None = None) -> Log:
         steps = f"up to {stage.total_steps}" if stage.name == "pour" else str(stage.total_steps)
         self.echo(f"[{stage.name}] {steps} steps of LIGGGHTS on {stage.processes} process(es)")
-        stage.script_text = render_stage(self.scene, stage.name, stage.variables)
+        stage.script_text = render_stage(self.scene, stage.name.split("_")[0], stage.variables, restart_file)
         stage.variables = {}          # every value is in the rendered script
         log = self.engine.run(stage)
         self.wall[stage.name] = stage.wall_time_s
@@ -179,24 +228,46 @@ class Run:
                   f"max overlap {100 * ov:.2g}% of r")
 
     # -- stage 2: piston ----------------------------------------------------------------------
-    def piston(self) -> None:
+    def piston(self, restart_file: Path | None = None) -> None:
         s = self.scene
-        write_piston(self.out / "inputs" / "piston.stl", self.shrunk.lid_z_m, self.section.radius_m)
+        on = active_effects(s, "piston")
         values, steps, every = piston_values(s, float(self.radius.min()), float(self.radius.max()))
-        if "vtk" in active_effects(s, "piston"):
+        name, start = "piston", 0
+        if restart_file is None:
+            self._save_state()
+            write_piston(self.out / "inputs" / "piston.stl", self.shrunk.lid_z_m, self.section.radius_m)
+        else:
+            # the mesh is not in the restart file: a new one where the piston face was at that step
+            start = int(restart_file.name.split(".")[1])
+            name = "piston_resume"
+            write_piston(self.out / "inputs" / "piston_resume.stl",
+                         self.shrunk.lid_z_m - s["piston.speed_m_s"] * start * self.dt, self.section.radius_m)
+            values["piston_stl"] = "inputs/piston_resume.stl"
+            if "max_chunks" in values:
+                values["max_chunks"] = max(1, values["max_chunks"] - start // every)
+            else:
+                values["steps"] = max(every, steps - start)
+        if "vtk" in on:
             (self.out / "vtk").mkdir(exist_ok=True)
+        if "restart_files" in on:
+            (self.out / "restart").mkdir(exist_ok=True)
         self.thermo_every = values["thermo_every"]
         self.piston_error = None
+        rel = None if restart_file is None else str(restart_file.relative_to(self.out))
         try:
-            self.piston_log = self._stage(Stage("piston", "in.piston", values, total_steps=steps,
-                                                processes=self.processes))
+            log = self._stage(Stage(name, f"in.{name}", values, total_steps=steps - start, processes=self.processes),
+                              rel)
         except EngineError as exc:
             # a blow-up is what the instruments are for: assess the frames written before it
-            if "stability_instruments" not in active_effects(s, "piston") or not any((self.out / "dumps").iterdir()):
+            if "stability_instruments" not in on or not any((self.out / "dumps").iterdir()):
                 raise
             self.piston_error = str(exc)
-            self.piston_log = read_log(self.out / "logs" / "log.piston")
-            self.wall["piston"] = None
+            log = read_log(self.out / "logs" / f"log.{name}")
+            self.wall[name] = None
+        if restart_file is not None:
+            log = _join_logs(read_log(self.out / "logs" / "log.piston"), log, start)
+            self.steps["piston"] = int(log.column("Step").max())
+        self.piston_log = log
         self.piston_steps = steps
 
     # -- stage 3 and 4: profiles and comparison -----------------------------------------------

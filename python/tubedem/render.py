@@ -50,6 +50,7 @@ VAR_DOCS = {
     "dump_every": "steps between dumped frames",
     "target_force": "N, the piston stage stops once the piston force exceeds it",
     "max_chunks": "chunks of steps before giving up",
+    "restart_every": "steps between restart files",
     "thermo_every": "steps between thermo lines",
     "skin": "m, neighbour-list skin",
 }
@@ -103,8 +104,9 @@ def _includes(on: dict, names) -> list[str]:
     return [f"include inputs/{BY_NAME[n].include}" for n in names if n in on]
 
 
-def render_stage(scene: Scene, stage: str, values: dict) -> str:
-    """The complete input script of ``stage``; ``values`` gives every variable's default."""
+def render_stage(scene: Scene, stage: str, values: dict, restart_file: str | None = None) -> str:
+    """The complete input script of ``stage``; ``values`` gives every variable's default.
+    With ``restart_file`` the piston stage continues from that LIGGGHTS restart file."""
     on = active_effects(scene, stage)
     head = [f"# tubedem stage {stage} of scene '{scene['scene.name']}': {STAGE_DOC[stage]}.",
             "# Rendered by tubedem (python/tubedem/render.py, effects from python/tubedem/effects.py).",
@@ -116,8 +118,10 @@ def render_stage(scene: Scene, stage: str, values: dict) -> str:
     for k, v in values.items():
         text = repr(v) if isinstance(v, float) else str(v)
         head.append(f"variable {k:<{width}} index {text:<24} # {VAR_DOCS[k]}")
-    body = ["", "include inputs/inc.domain"]
-    if stage == "pour":
+    body = [""] if restart_file else ["", "include inputs/inc.domain"]
+    if restart_file:
+        body += [f"read_restart {restart_file}", "include inputs/inc.reread"]
+    elif stage == "pour":
         body += ["variable box_half equal 1.05*${tube_radius}",
                  "region domain block -${box_half} ${box_half} -${box_half} ${box_half} -0.0001 ${box_height} units box",
                  "create_box 4 domain"]
@@ -166,7 +170,7 @@ def render_stage(scene: Scene, stage: str, values: dict) -> str:
         # full double precision: overlaps of stiff grains are 1e-7 of their positions
         fmt = " ".join("%d" if c in ("id", "type") else "%.17g" for c in cols)
         body += [f"dump frames all custom ${{dump_every}} ${{out_dir}}/dumps/dump.*.txt {' '.join(cols)}",
-                 f'dump_modify frames sort id format "{fmt}"', *_includes(on, ["vtk"]), ""]
+                 f'dump_modify frames sort id format "{fmt}"', *_includes(on, ["vtk", "restart_files"]), ""]
         body.append("include inputs/inc.target" if "target_force" in values else "run ${steps}")
     return "\n".join(head + body) + "\n"
 

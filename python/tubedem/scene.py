@@ -109,6 +109,7 @@ SCHEMA: tuple[Key, ...] = (
     Key("output", "wall_heating", bool, False, "Frictional power per slice at the wall and the wall temperature it drives (Hill & Kapila section 5)."),
     Key("output", "vtk", bool, False, "VTK dumps of the grains (vtk/) at every frame."),
     Key("output", "stability_checks", bool, True, "Energy budget, momentum balance, containment and overlap instruments (instruments.csv, summary.json stability)."),
+    Key("output", "restart_every_frames", int, 0, "Write a LIGGGHTS restart file every this many frames of the piston stage, for --resume (0: none).", lo=0, hi=100000),
     Key("output", "frames", int, 20, "Number of dumped frames of the piston stage (evenly spaced, plus the first).", lo=1, hi=100000),
     Key("output", "slice_width_m", float, 0.0, "Width of the averaging slices along z (0: one particle diameter).", "m", lo=0),
     Key("output", "fit_exclude_piston_m", float, 0.0, "Length next to the piston left out of the friction-length fit (0: two diameters).", "m", lo=0),

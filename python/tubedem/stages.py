@@ -125,6 +125,8 @@ def piston_values(scene: Scene, radius_min_m: float, radius_max_m: float) -> tup
     values = {"out_dir": ".", "data": "packing/packing.data", "piston_stl": "inputs/piston.stl",
               **material_values(s, "piston", dt, radius_max_m), "piston_speed": s["piston.speed_m_s"],
               "steps": steps, "dump_every": every, "thermo_every": thermo}
+    if s["output.restart_every_frames"] > 0:
+        values["restart_every"] = every * s["output.restart_every_frames"]
     if s["piston.target_stress_pa"] > 0:
         values["target_force"] = s["piston.target_stress_pa"] * CircularSection(s["tube.diameter_m"]).area_m2
         values["max_chunks"] = steps // every
