@@ -117,7 +117,7 @@ def test_every_effect_is_tested_somewhere():
     names = {e.name for e in EFFECTS}
     assert names == {"gravity", "grain_friction", "tube_wall_friction", "piston_friction", "end_plate_friction",
                      "rolling_resistance", "cohesion", "damping", "per_atom_stress", "wall_forces",
-                     "velocities", "wall_heating", "vtk", "stability_instruments"}
+                     "velocities", "wall_heating", "vtk", "stability_instruments", "restart_files"}
 
 
 def test_contradictions_are_refused():
@@ -155,3 +155,15 @@ def test_every_example_scene_validates_and_renders():
         sc = load(path)
         for stage, values in nominal_values(sc).items():
             assert Script(render_stage(sc, stage, values)).named("run"), (path.name, stage)
+
+
+def test_restart_files_only_when_asked_and_resume_reads_them():
+    assert rendered(scene()).named("restart") == []
+    sc = scene(output__restart_every_frames=5)
+    on = rendered(sc)
+    (cmd,) = on.named("restart")
+    assert cmd[2] == "restart/piston.*.restart" and int(cmd[1]) == 5 * int(on.variable("dump_every"))
+    resumed = Script(render_stage(sc, "piston", nominal_values(sc)["piston"], "restart/piston.100.restart"))
+    assert resumed.named("read_restart") == [["read_restart", "restart/piston.100.restart"]]
+    assert resumed.named("read_data") == [] and resumed.named("atom_style") == []
+    assert ["communicate", "single", "vel", "yes"] in resumed.cmds and ["newton", "off"] in resumed.cmds
