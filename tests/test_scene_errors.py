@@ -73,3 +73,8 @@ def test_defaults_filled_and_units_in_schema():
     assert s.slice_width_m == pytest.approx(1e-3)
     table = scene_mod.schema_markdown()
     assert "| `tube.diameter_m` | float | m | required |" in table
+
+
+def test_readme_lists_every_scene_key():
+    from conftest import ROOT
+    assert scene_mod.schema_markdown() in (ROOT / "README.md").read_text()
