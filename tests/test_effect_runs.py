@@ -111,3 +111,21 @@ def test_liggghts_accepts_the_rendered_piston_stage(small_run, tmp_path, edits):
     values.update(steps=200, dump_every=100, thermo_every=50)
     log = Liggghts(tmp_path, progress=False).run(Stage("piston", "in.piston", {}, script_text=render_stage(sc, "piston", values)))
     assert log.n_steps[-1] == 200 and log.n_atoms == summary["n_particles"]
+
+
+def test_rectangular_tube_run(tmp_path):
+    text = BASE.replace("diameter_m = 0.006", 'section = "rectangle"\nwidth_x_m = 0.006\nwidth_y_m = 0.004')
+    scene = tmp_path / "rect.toml"
+    scene.write_text(text.replace("length_m = 0.012", "length_m = 0.016").replace("stroke_m = 0.0012", "stroke_m = 0.002"))
+    out = tmp_path / "rect"
+    proc = run_cli("run", scene, "--out", out)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    s = json.loads((out / "summary.json").read_text())
+    assert s["tube_section"]["kind"] == "rectangle"
+    assert s["delta_m"] == pytest.approx(0.006 * 0.004 / 0.02)
+    assert s["force_balance_rel_error"] < 0.01 and s["stable"]
+    assert 0 < s["mu_mobilised"] <= 1.05 * s["mu_w"] and 0.1 < s["K"] < 1.0
+    assert abs(s["friction_length_mobilised_rel_error"]) < 0.3
+    frame = read_dump(sorted((out / "dumps").glob("dump.*.txt"))[-1])[-1]
+    hx, hy = 0.003, 0.002
+    assert np.all(np.abs(frame["x"]) <= hx) and np.all(np.abs(frame["y"]) <= hy)

@@ -167,3 +167,24 @@ def test_restart_files_only_when_asked_and_resume_reads_them():
     assert resumed.named("read_restart") == [["read_restart", "restart/piston.100.restart"]]
     assert resumed.named("read_data") == [] and resumed.named("atom_style") == []
     assert ["communicate", "single", "vel", "yes"] in resumed.cmds and ["newton", "off"] in resumed.cmds
+
+
+def test_rectangular_tube_is_four_plane_walls():
+    sc = scene(tube__section="rectangle", tube__diameter_m=0.0, tube__width_x_m=0.006, tube__width_y_m=0.004)
+    assert sc.section.delta_m == pytest.approx(0.006 * 0.004 / (2 * (0.006 + 0.004)))
+    for stage in ("pour", "perturb", "piston"):
+        s = rendered(sc, stage)
+        walls = {c[1]: c for c in s.named("fix") if c[3] == "wall/gran" and c[1].startswith("tube")}
+        assert set(walls) == {"tube_xlo", "tube_xhi", "tube_ylo", "tube_yhi"}
+        assert walls["tube_xlo"][-2:] != ["zcylinder"] and "zcylinder" not in sum(walls.values(), [])
+        assert [walls["tube_xhi"][i] for i in (-2, -1)] in (["xplane", "0.003"], ["store_force", "yes"])
+    s = rendered(sc)
+    assert s.dump_columns()[-2:] == ["v_wall_fn", "v_wall_fz"]
+    assert rendered(sc, "pour").named("region")[1][2] == "block"
+
+
+def test_section_keys_must_match_the_section():
+    with pytest.raises(SceneError, match="tube.width_x_m is missing"):
+        scene(tube__section="rectangle", tube__diameter_m=0.0)
+    with pytest.raises(SceneError, match="tube.width_x_m = 0.006: belongs to the other section"):
+        scene(tube__width_x_m=0.006)

@@ -72,7 +72,8 @@ def test_defaults_filled_and_units_in_schema():
     assert s["friction.piston"] == 0.0 and s["numerics.dt_fraction_rayleigh"] == 0.15
     assert s.slice_width_m == pytest.approx(1e-3)
     table = scene_mod.schema_markdown()
-    assert "| `tube.diameter_m` | float | m | required |" in table
+    assert "| `bed.particle_diameter_m` | float | m | required |" in table
+    assert "| `tube.section` | str | - | 'circle' | one of 'circle', 'rectangle' |" in table
 
 
 def test_readme_lists_every_scene_key():

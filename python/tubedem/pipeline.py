@@ -23,7 +23,6 @@ from .dumps import iter_dumps, read_dump
 from .effects import active_effects
 from .engine import EngineError, Liggghts, Stage
 from .logs import read_log
-from .geometry import CircularSection
 from .logs import Log
 from .packing import (max_overlap_over_radius, mean_free_path_m, random_velocities,
                       shrink_to_solid_fraction, write_data, PackingError)
@@ -52,8 +51,8 @@ def _join_logs(before: Log, after: Log, step: int) -> Log:
                n_atoms_per_run=before.n_atoms_per_run + after.n_atoms_per_run, version=after.version)
 
 
-def _box(section: CircularSection, z_top: float):
-    h = 1.05 * section.radius_m
+def _box(section, z_top: float):
+    h = 1.05 * section.half_extent_m
     return [(-h, h), (-h, h), (-1e-4, z_top)]
 
 
@@ -67,7 +66,7 @@ class Run:
     def __init__(self, scene: Scene, out: str | Path, progress: bool | None = None, echo=print):
         self.scene = scene
         self.out = Path(out)
-        self.section = CircularSection(scene["tube.diameter_m"])
+        self.section = scene.section
         self.engine = Liggghts(self.out, progress=progress)
         self.echo = echo
         self.summary: dict = {}
@@ -235,13 +234,13 @@ class Run:
         name, start = "piston", 0
         if restart_file is None:
             self._save_state()
-            write_piston(self.out / "inputs" / "piston.stl", self.shrunk.lid_z_m, self.section.radius_m)
+            write_piston(self.out / "inputs" / "piston.stl", self.shrunk.lid_z_m, self.section.half_extent_m)
         else:
             # the mesh is not in the restart file: a new one where the piston face was at that step
             start = int(restart_file.name.split(".")[1])
             name = "piston_resume"
             write_piston(self.out / "inputs" / "piston_resume.stl",
-                         self.shrunk.lid_z_m - s["piston.speed_m_s"] * start * self.dt, self.section.radius_m)
+                         self.shrunk.lid_z_m - s["piston.speed_m_s"] * start * self.dt, self.section.half_extent_m)
             values["piston_stl"] = "inputs/piston_resume.stl"
             if "max_chunks" in values:
                 values["max_chunks"] = max(1, values["max_chunks"] - start // every)
@@ -415,8 +414,10 @@ class Run:
             "mu_p": s["friction.particle"],
             "mu_piston": s["friction.piston"],
             "mu_end_plate": s["friction.end_plate"],
-            "tube_diameter_m": self.section.diameter_m,
-            "tube_over_particle_diameter": self.section.diameter_m / (2 * r),
+            "tube_section": self.section.as_dict(),
+            # a rectangle's hydraulic diameter 4 A/P stands in for D
+            "tube_diameter_m": 4.0 * self.section.delta_m,
+            "tube_over_particle_diameter": 4.0 * self.section.delta_m / (2 * r),
             "piston_speed_m_s": s["piston.speed_m_s"],
             "piston_stroke_m": s["piston.stroke_m"],
             "youngs_modulus_pa": E,

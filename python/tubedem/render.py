@@ -18,6 +18,9 @@ VAR_DOCS = {
     "data": "LIGGGHTS data file of the bed to start from",
     "piston_stl": "STL mesh of the piston face, in metres",
     "tube_radius": "m, inner radius of the tube",
+    "tube_half_x": "m, half the inner width of the tube along x",
+    "tube_half_y": "m, half the inner width of the tube along y",
+    "box_half": "m, half-width of the simulation box",
     "box_height": "m, height of the simulation box",
     "fill_z_lo": "m, bottom of the insertion region",
     "fill_z_hi": "m, top of the insertion region",
@@ -78,18 +81,30 @@ def _models(on: dict, friction_effect: str | None) -> tuple[str, str]:
 
 def _wall(on: dict, fix_id: str, friction_effect: str, wall: str) -> str:
     models, keywords = _models(on, friction_effect)
-    kw = [e.wall_keywords[fix_id] for e in EFFECTS if e.name in on and fix_id in e.wall_keywords]
+    family = "tube" if fix_id.startswith("tube") else fix_id       # the four walls of a rectangle
+    kw = [e.wall_keywords[family] for e in EFFECTS if e.name in on and family in e.wall_keywords]
     return " ".join([f"fix {fix_id} all wall/gran {models} {wall}", *kw, keywords]).rstrip()
 
 
-def dump_columns(on: dict) -> list[str]:
+RECT_WALL_COLUMNS = ("v_wall_fn", "v_wall_fz")   # per grain: normal and axial force from the 4 walls
+
+
+def dump_columns(on: dict, section_kind: str = "circle") -> list[str]:
     cols = ["id", "type", "x", "y", "z"]
     cols += list(BY_NAME["velocities"].dump_columns) if "velocities" in on else []
     cols.append("radius")
     for name in ("per_atom_stress", "wall_forces", "wall_heating"):
         if name in on:
-            cols += BY_NAME[name].dump_columns
+            rect = name == "wall_forces" and section_kind == "rectangle"
+            cols += RECT_WALL_COLUMNS if rect else BY_NAME[name].dump_columns
     return cols
+
+
+def _tube_walls(on: dict, rectangle: bool) -> list[str]:
+    if not rectangle:
+        return [_wall(on, "tube", "tube_wall_friction", "primitive type 2 zcylinder ${tube_radius} 0.0 0.0")]
+    return [_wall(on, f"tube_{a}{side}", "tube_wall_friction", f"primitive type 2 {a}plane {sign}${{tube_half_{a}}}")
+            for a in ("x", "y") for side, sign in (("lo", "-"), ("hi", ""))]
 
 
 def profile_columns(on: dict) -> list[str]:
@@ -108,6 +123,7 @@ def render_stage(scene: Scene, stage: str, values: dict, restart_file: str | Non
     """The complete input script of ``stage``; ``values`` gives every variable's default.
     With ``restart_file`` the piston stage continues from that LIGGGHTS restart file."""
     on = active_effects(scene, stage)
+    rectangle = scene["tube.section"] == "rectangle"
     head = [f"# tubedem stage {stage} of scene '{scene['scene.name']}': {STAGE_DOC[stage]}.",
             "# Rendered by tubedem (python/tubedem/render.py, effects from python/tubedem/effects.py).",
             "# Effects on: " + (", ".join(f"{k} ({v})" for k, v in on.items()) or "none"),
@@ -122,8 +138,7 @@ def render_stage(scene: Scene, stage: str, values: dict, restart_file: str | Non
     if restart_file:
         body += [f"read_restart {restart_file}", "include inputs/inc.reread"]
     elif stage == "pour":
-        body += ["variable box_half equal 1.05*${tube_radius}",
-                 "region domain block -${box_half} ${box_half} -${box_half} ${box_half} -0.0001 ${box_height} units box",
+        body += ["region domain block -${box_half} ${box_half} -${box_half} ${box_half} -0.0001 ${box_height} units box",
                  "create_box 4 domain"]
     else:
         body += ["read_data ${data}"]
@@ -133,18 +148,28 @@ def render_stage(scene: Scene, stage: str, values: dict, restart_file: str | Non
     body += ["include inputs/inc.materials", *_includes(on, ["rolling_resistance", "cohesion"]),
              "pair_style gran " + " ".join(p for p in _models(on, "grain_friction") if p), "pair_coeff * *",
              "timestep ${dt}", "",
-             _wall(on, "tube", "tube_wall_friction", "primitive type 2 zcylinder ${tube_radius} 0.0 0.0"),
+             *_tube_walls(on, rectangle),
              _wall(on, "bottom", "end_plate_friction", "primitive type 3 zplane 0.0")]
     if stage == "perturb":
         body.append(_wall({k: v for k, v in on.items() if k != "wall_forces"}, "lid", "", "primitive type 3 zplane ${lid_z}"))
     body += _includes(on, ["gravity"])
     if stage == "pour":
+        if rectangle:
+            body += ["variable fill_x equal ${tube_half_x}-1.02*${radius}",
+                     "variable fill_y equal ${tube_half_y}-1.02*${radius}",
+                     "region fill block -${fill_x} ${fill_x} -${fill_y} ${fill_y} ${fill_z_lo} ${fill_z_hi} units box"]
+        else:
+            body += ["variable r_ins equal ${tube_radius}-1.02*${radius}",
+                     "region fill cylinder z 0.0 0.0 ${r_ins} ${fill_z_lo} ${fill_z_hi} units box"]
         body.append("include inputs/inc.insert_bidisperse" if "radius_small" in values else "include inputs/inc.insert")
     if stage == "piston":
         body += ["include inputs/inc.piston",
                  _wall(on, "pistonwall", "piston_friction", "mesh n_meshes 1 meshes piston")]
     body += ["fix integr all nve/sphere", ""]
-    body += _includes(on, ["per_atom_stress", "wall_forces", "wall_heating", "stability_instruments"])
+    body += _includes(on, ["per_atom_stress"])
+    if "wall_forces" in on:
+        body.append("include inputs/inc.wallforces_rect" if rectangle else "include inputs/inc.wallforces")
+    body += _includes(on, ["wall_heating", "stability_instruments"])
     thermo = ["step", "atoms", "ke"]
     if stage in ("pour", "perturb"):
         body.append("variable vrms equal sqrt(2.0*ke/(mass(all)+1.0e-300))")
@@ -166,7 +191,7 @@ def render_stage(scene: Scene, stage: str, values: dict, restart_file: str | Non
                  "write_dump all custom ${out_dir}/perturbed.dump id type x y z vx vy vz radius modify sort id "
                  'format "%d %d %.17g %.17g %.17g %.17g %.17g %.17g %.17g"']
     else:
-        cols = dump_columns(on)
+        cols = dump_columns(on, "rectangle" if rectangle else "circle")
         # full double precision: overlaps of stiff grains are 1e-7 of their positions
         fmt = " ".join("%d" if c in ("id", "type") else "%.17g" for c in cols)
         body += [f"dump frames all custom ${{dump_every}} ${{out_dir}}/dumps/dump.*.txt {' '.join(cols)}",

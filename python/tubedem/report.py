@@ -92,8 +92,11 @@ def report_markdown(s: dict, plots: list[Path]) -> str:
         v = s.get(key)
         return f"| {label} | {fmt.format(scale * v)}{unit} |" if isinstance(v, (int, float)) else None
 
-    head = (f"{s['n_particles']} grains of d = {1e3 * s['particle_diameter_m']:.3f} mm in a tube of "
-            f"D = {1e3 * s['tube_diameter_m']:.2f} mm ({s['tube_over_particle_diameter']:.1f} d), bed "
+    sec = s.get("tube_section", {"kind": "circle"})
+    shape = ("a circular tube of D" if sec["kind"] == "circle"
+             else f"a {1e3 * sec['width_x_m']:.2f} x {1e3 * sec['width_y_m']:.2f} mm rectangular tube of 4A/P")
+    head = (f"{s['n_particles']} grains of d = {1e3 * s['particle_diameter_m']:.3f} mm in {shape} "
+            f"= {1e3 * s['tube_diameter_m']:.2f} mm ({s['tube_over_particle_diameter']:.1f} d), bed "
             f"{1e3 * s['bed_length_m']:.1f} mm at phi0 = {s['phi0']:.4f}; mu_w = {s['mu_w']}, mu_p = {s['mu_p']}; "
             f"piston {s['piston_speed_m_s']} m/s.")
     rows = [

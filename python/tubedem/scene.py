@@ -73,7 +73,10 @@ SCHEMA: tuple[Key, ...] = (
     Key("physics", "rolling_friction", float, 0.0, "Coefficient of rolling friction of the cdt model (0: no rolling resistance).", lo=0, hi=1),
     Key("physics", "cohesion_energy_density_j_m3", float, 0.0, "Cohesion energy density of the sjkr model (0: no cohesion).", "J/m^3", lo=0),
 
-    Key("tube", "diameter_m", float, REQUIRED, "Inner diameter of the circular tube.", "m", lo=0, lo_open=True),
+    Key("tube", "section", str, "circle", "Shape of the tube's cross-section (a rectangle's walls are four planes).", choices=("circle", "rectangle")),
+    Key("tube", "diameter_m", float, 0.0, "Inner diameter of a circular tube (required for a circle).", "m", lo=0),
+    Key("tube", "width_x_m", float, 0.0, "Inner width along x of a rectangular tube (required for a rectangle).", "m", lo=0),
+    Key("tube", "width_y_m", float, 0.0, "Inner width along y of a rectangular tube (0: a square, width_x_m).", "m", lo=0),
 
     Key("bed", "particle_diameter_m", float, REQUIRED, "Grain diameter in the piston stage (after shrinking).", "m", lo=0, lo_open=True),
     Key("bed", "length_m", float, REQUIRED, "Bed length at the target solid fraction (end plate to piston).", "m", lo=0, lo_open=True),
@@ -145,6 +148,16 @@ class Scene:
         return 0.5 * self.values["bed.particle_diameter_m"]
 
     @property
+    def section(self):
+        """The tube cross-section (geometry.CircularSection or RectangularSection)."""
+        from .geometry import CircularSection, RectangularSection
+
+        if self.values["tube.section"] == "rectangle":
+            wx = self.values["tube.width_x_m"]
+            return RectangularSection(wx, self.values["tube.width_y_m"] or wx)
+        return CircularSection(self.values["tube.diameter_m"])
+
+    @property
     def small_radius_m(self) -> float:
         return self.particle_radius_m / self.values["bed.size_ratio"]
 
@@ -208,9 +221,22 @@ def from_dict(data: dict, source: str = "", text: str = "") -> Scene:
 
 def _check_consistency(s: Scene) -> None:
     d = s["bed.particle_diameter_m"]
-    if s["tube.diameter_m"] < 2.0 * d:
-        raise SceneError(f"scene key tube.diameter_m = {s['tube.diameter_m']:g}: must be at least two particle "
-                         f"diameters (>= {2 * d:g} m for bed.particle_diameter_m = {d:g})")
+    width_keys = ["tube.diameter_m"] if s["tube.section"] == "circle" else ["tube.width_x_m", "tube.width_y_m"]
+    if s[width_keys[0]] == 0:
+        raise SceneError(f"scene key {width_keys[0]} is missing: it is required for tube.section = "
+                         f"{s['tube.section']!r}, a number in m > 0")
+    for key in width_keys:
+        if s[key] != 0 and s[key] < 2.0 * d:
+            raise SceneError(f"scene key {key} = {s[key]:g}: must be at least two particle "
+                             f"diameters (>= {2 * d:g} m for bed.particle_diameter_m = {d:g})")
+    other = ["tube.width_x_m", "tube.width_y_m"] if s["tube.section"] == "circle" else ["tube.diameter_m"]
+    for key in other:
+        if s[key] != 0:
+            raise SceneError(f"scene key {key} = {s[key]:g}: belongs to the other section; allowed with "
+                             f"tube.section = {s['tube.section']!r}: {', '.join(width_keys)}")
+    if s["tube.section"] == "rectangle" and s["output.wall_heating"]:
+        raise SceneError("scene key output.wall_heating = true: implemented for circular tubes only; "
+                         "allowed: tube.section = 'circle', or wall_heating = false")
     if s["bed.length_m"] < 2.0 * d:
         raise SceneError(f"scene key bed.length_m = {s['bed.length_m']:g}: must be at least two particle diameters (>= {2 * d:g} m)")
     if s["piston.stroke_m"] >= s["bed.length_m"]:

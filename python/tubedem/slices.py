@@ -22,7 +22,6 @@ from pathlib import Path
 import numpy as np
 
 from .dumps import Frame, iter_dumps
-from .geometry import CircularSection
 
 __all__ = [
     "CSV_COLUMNS",
@@ -229,7 +228,7 @@ class SliceAverager(FrameAnalysis):
 
     results_class = SliceResults
 
-    def __init__(self, section: CircularSection, edges_m, *, stress: str = "c_stress",
+    def __init__(self, section, edges_m, *, stress: str = "c_stress",
                  wall_force: str = "f_force_tube", time_per_step_s: float | None = None):
         super().__init__()
         self.section = section
@@ -284,7 +283,10 @@ class SliceAverager(FrameAnalysis):
         cs = centre[inside]
         out["count"] = np.bincount(cs, minlength=m)
         f = {k: frame.get(f"{self.wall_force}[{k}]") for k in range(1, 4)}
-        if f[1] is not None and f[2] is not None:
+        if "v_wall_fn" in frame:       # a rectangle: the four walls' normal and axial forces per grain
+            f = {1: None, 2: None, 3: frame["v_wall_fz"]}
+            out["wall_normal_pa"] = np.bincount(cs, frame["v_wall_fn"][inside], minlength=m) / self._a_wall
+        elif f[1] is not None and f[2] is not None:
             f_normal = -(f[1] * nx + f[2] * ny)
             out["wall_normal_pa"] = np.bincount(cs, f_normal[inside], minlength=m) / self._a_wall
         else:

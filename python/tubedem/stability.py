@@ -25,7 +25,6 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from .dumps import Frame
-from .geometry import CircularSection
 from .logs import Log
 
 HERTZ_ENERGY = 8.0 / 15.0     # U = 8/15 E* sqrt(R*) delta^5/2 for F = 4/3 E* sqrt(R* delta) delta
@@ -36,7 +35,15 @@ def effective_modulus_pa(youngs_modulus_pa: float, poisson_ratio: float) -> floa
     return youngs_modulus_pa / (2.0 * (1.0 - poisson_ratio**2))
 
 
-def contact_overlaps(frame: Frame, section: CircularSection, piston_z_m: float):
+def wall_overlaps(section, x, y, r) -> list[np.ndarray]:
+    """Overlap of every grain with each wall of the tube (a rectangle's corner grain touches two)."""
+    if section.kind == "circle":
+        return [np.hypot(x, y) + r - section.radius_m]
+    hx, hy = section.half_widths_m
+    return [np.abs(x) + r - hx, np.abs(y) + r - hy]
+
+
+def contact_overlaps(frame: Frame, section, piston_z_m: float):
     """(overlap, effective radius, smaller radius) of every grain-grain and grain-wall contact."""
     x, y, z, r = frame["x"], frame["y"], frame["z"], frame["radius"]
     ok = np.isfinite(x) & np.isfinite(y) & np.isfinite(z)
@@ -51,7 +58,7 @@ def contact_overlaps(frame: Frame, section: CircularSection, piston_z_m: float):
         parts_d.append(d[m])
         parts_R.append((r[i] * r[j] / (r[i] + r[j]))[m])
         parts_r.append(np.minimum(r[i], r[j])[m])
-    for d in (np.hypot(x, y) + r - section.radius_m, r - z, z + r - piston_z_m):
+    for d in (*wall_overlaps(section, x, y, r), r - z, z + r - piston_z_m):
         m = d > 0
         parts_d.append(d[m])
         parts_R.append(r[m])
@@ -129,7 +136,7 @@ def _cumulative(log: Log, column: str, every: int, dt: float) -> dict[int, float
     return out
 
 
-def assess(frames, log: Log, *, section: CircularSection, lid_z_m: float, piston_speed_m_s: float,
+def assess(frames, log: Log, *, section, lid_z_m: float, piston_speed_m_s: float,
            dt_s: float, thermo_every: int, youngs_modulus_pa: float, poisson_ratio: float,
            density_kg_m3: float, gravity_m_s2: float = 0.0, dissipative: bool = True,
            limits: Limits = Limits(), n_initial: int | None = None) -> Instruments:
@@ -156,7 +163,7 @@ def assess(frames, log: Log, *, section: CircularSection, lid_z_m: float, piston
         x, y, z, r = f["x"], f["y"], f["z"], f["radius"]
         nonfinite = int(sum(int((~np.isfinite(a)).sum()) for a in f.columns.values()))
         with np.errstate(invalid="ignore"):
-            outside = int(np.sum(~((np.hypot(x, y) <= section.radius_m) & (z >= 0.0) & (z <= zp))))
+            outside = int(np.sum(~(section.contains(x, y) & (z >= 0.0) & (z <= zp))))
         delta, r_eff, r_min = contact_overlaps(f, section, zp)
         ov = delta / r_min if len(delta) else np.zeros(1)
         mass = density_kg_m3 * 4.0 / 3.0 * math.pi * r**3

@@ -9,7 +9,6 @@ from __future__ import annotations
 import math
 
 from .effects import active_effects
-from .geometry import CircularSection
 from .packing import next_prime, particle_count, pour_radius_m, sphere_volume
 from .scene import Scene, SceneError
 from .timestep import rayleigh_time_s
@@ -32,7 +31,7 @@ def seeds(seed: int, bidisperse: bool = False) -> dict[str, int]:
 def grain_counts(scene: Scene, length_m: float | None = None) -> tuple[int, int]:
     """(large, small) grain counts filling the bed at phi0; small is 0 for a monodisperse bed."""
     s = scene
-    sec = CircularSection(s["tube.diameter_m"])
+    sec = s.section
     volume = s["bed.solid_fraction"] * sec.area_m2 * (length_m or s["bed.length_m"])
     if s["bed.size_ratio"] == 1.0:
         return particle_count(s["bed.solid_fraction"], sec.area_m2, length_m or s["bed.length_m"],
@@ -43,11 +42,20 @@ def grain_counts(scene: Scene, length_m: float | None = None) -> tuple[int, int]
     return int(n_large), int(n_small)
 
 
+def section_values(scene: Scene) -> dict:
+    sec = scene.section
+    if sec.kind == "circle":
+        return {"tube_radius": sec.radius_m}
+    hx, hy = sec.half_widths_m
+    return {"tube_half_x": hx, "tube_half_y": hy}
+
+
 def material_values(scene: Scene, stage: str, dt: float, radius_max: float) -> dict:
     on = active_effects(scene, stage)
     pour = stage == "pour"
     s = scene
-    v = {"tube_radius": 0.5 * s["tube.diameter_m"],
+    v = section_values(s)
+    v |= {
          "youngs_modulus": s["pour.youngs_modulus_pa"] if pour else s["material.youngs_modulus_pa"],
          "poisson": s["material.poisson_ratio"],
          "restitution": s["pour.restitution"] if pour else (s["material.restitution"] if "damping" in on else 1.0),
@@ -69,18 +77,24 @@ def material_values(scene: Scene, stage: str, dt: float, radius_max: float) -> d
 def pour_values(scene: Scene) -> tuple[dict, dict]:
     """Variables of the pour stage and the sizing behind them."""
     s = scene
-    sec = CircularSection(s["tube.diameter_m"])
+    sec = s.section
     phi0 = s["bed.solid_fraction"]
     n_large, n_small = grain_counts(s)
     n = n_large + n_small
     r_pour = pour_radius_m(s.particle_radius_m, phi0)
     r_pour_small = r_pour / s["bed.size_ratio"]
-    r_fill = sec.radius_m - 1.02 * r_pour
-    if r_fill <= 0.5 * r_pour:
-        raise SceneError(f"scene key tube.diameter_m = {sec.diameter_m:g}: too narrow to pour grains of "
-                         f"{2 * r_pour:g} m (the pour diameter for this phi0); allowed: > {2 * (1.02 + 0.5) * r_pour:g}")
+    inner = (sec.radius_m if sec.kind == "circle" else sec.inradius_m) - 1.02 * r_pour
+    if inner <= 0.5 * r_pour:
+        key = "tube.diameter_m" if sec.kind == "circle" else "tube.width_x_m"
+        raise SceneError(f"scene key {key} = {s[key]:g}: too narrow to pour grains of {2 * r_pour:g} m (the pour "
+                         f"diameter for this phi0); allowed: > {2 * (1.02 + 0.5) * r_pour:g}")
+    if sec.kind == "circle":
+        fill_area = math.pi * inner**2
+    else:
+        hx, hy = sec.half_widths_m
+        fill_area = 4 * (hx - 1.02 * r_pour) * (hy - 1.02 * r_pour)
     solid = n_large * float(sphere_volume(r_pour)) + n_small * float(sphere_volume(r_pour_small))
-    fill_h = solid / (math.pi * r_fill**2 * FILL_VOLUME_FRACTION)
+    fill_h = solid / (fill_area * FILL_VOLUME_FRACTION)
     fill_lo = 1.5 * r_pour
     box_height = fill_lo + fill_h + 3.0 * r_pour
     dt = POUR_DT_FRACTION * rayleigh_time_s(r_pour_small, s["material.density_kg_m3"], s["pour.youngs_modulus_pa"],
@@ -88,7 +102,7 @@ def pour_values(scene: Scene) -> tuple[dict, dict]:
     chunk = max(100, int(round(0.005 / dt)))
     max_chunks = max(1, int(math.ceil(s["pour.max_time_s"] / (chunk * dt))))
     values = {"out_dir": "packing", **material_values(s, "pour", dt, r_pour),
-              "box_height": box_height, "fill_z_lo": fill_lo, "fill_z_hi": fill_lo + fill_h, "n_particles": n,
+              "box_half": 1.05 * sec.half_extent_m, "box_height": box_height, "fill_z_lo": fill_lo, "fill_z_hi": fill_lo + fill_h, "n_particles": n,
               "radius": r_pour, "density": s["material.density_kg_m3"], "v_insert": 0.5,
               "chunk_steps": chunk, "max_chunks": max_chunks, "v_rest": s["pour.rest_speed_m_s"],
               **seeds(s["scene.seed"], bidisperse=n_small > 0), "thermo_every": max(1, chunk // 4)}
@@ -128,7 +142,7 @@ def piston_values(scene: Scene, radius_min_m: float, radius_max_m: float) -> tup
     if s["output.restart_every_frames"] > 0:
         values["restart_every"] = every * s["output.restart_every_frames"]
     if s["piston.target_stress_pa"] > 0:
-        values["target_force"] = s["piston.target_stress_pa"] * CircularSection(s["tube.diameter_m"]).area_m2
+        values["target_force"] = s["piston.target_stress_pa"] * s.section.area_m2
         values["max_chunks"] = steps // every
         del values["steps"]
     return values, steps, every
@@ -139,7 +153,7 @@ def nominal_values(scene: Scene) -> dict[str, dict]:
     from .packing import mean_free_path_m
 
     r, r_small = scene.particle_radius_m, scene.small_radius_m
-    sec = CircularSection(scene["tube.diameter_m"])
+    sec = scene.section
     n = sum(grain_counts(scene))
     mfp = mean_free_path_m(n / (sec.area_m2 * scene["bed.length_m"]), 2 * r)
     return {"pour": pour_values(scene)[0],

@@ -34,6 +34,7 @@ def write_stl(path: str | Path, triangles: list[tuple], name: str = "tubedem") -
     return p
 
 
-def write_piston(path: str | Path, z_m: float, tube_radius_m: float) -> Path:
-    """The piston face at height ``z_m``, facing down into the bed (-z)."""
-    return write_stl(path, square_plate(z_m, 1.02 * tube_radius_m, -1.0), name="piston")
+def write_piston(path: str | Path, z_m: float, half_extent_m: float) -> Path:
+    """The piston face at height ``z_m``, facing down into the bed (-z), covering a section whose
+    half-width (a circle's radius, a rectangle's larger half-width) is ``half_extent_m``."""
+    return write_stl(path, square_plate(z_m, 1.02 * half_extent_m, -1.0), name="piston")
