@@ -72,7 +72,7 @@ class Liggghts:
         for k, v in stage.variables.items():
             cmd += ["-var", k, _fmt(v)]
         if stage.processes > 1:
-            mpi = ["mpirun", "-np", str(stage.processes)]
+            mpi = ["mpirun", "--oversubscribe", "-np", str(stage.processes)]
             if hasattr(os, "geteuid") and os.geteuid() == 0:
                 mpi.insert(1, "--allow-run-as-root")
             cmd = mpi + cmd
