@@ -3,8 +3,10 @@
 scene -> pour (LIGGGHTS) -> shrink (Python) -> perturb (LIGGGHTS) -> piston (LIGGGHTS) ->
 per-slice profiles -> friction-length comparison -> summary.json and plots. The run directory is a
 contract: ``inputs/`` (the scripts, the scene and the piston mesh that ran, plus ``run_*.sh`` to
-repeat each stage), ``logs/``, ``packing/``, ``dumps/``, ``profiles.csv``, ``summary.json`` and PNG
-plots. ``summary.json`` is written last and only on success; a failed run leaves ``FAILED``.
+repeat each stage), ``logs/``, ``packing/``, ``dumps/``, ``profiles.csv``, ``instruments.csv``,
+``summary.json`` and PNG plots. ``summary.json`` is written last, when every stage has run (with
+``"stable": false`` when an instrument broke its limit); a run that failed leaves ``FAILED``
+instead. ``resume()`` continues a killed piston stage from its newest restart file.
 """
 from __future__ import annotations
 
@@ -22,8 +24,7 @@ from .compare import fit_friction_length
 from .dumps import iter_dumps, read_dump
 from .effects import active_effects
 from .engine import EngineError, Liggghts, Stage
-from .logs import read_log
-from .logs import Log
+from .logs import Log, read_log
 from .packing import (max_overlap_over_radius, mean_free_path_m, random_velocities,
                       shrink_to_solid_fraction, write_data, PackingError)
 from .render import profile_columns, render_stage
@@ -32,6 +33,7 @@ from .stages import perturb_values, piston_dt, piston_values, pour_values
 from .slices import SliceAverager, write_profiles_csv
 from .stl import write_piston
 from .timestep import hertz_time_s, rayleigh_time_s
+
 
 def _processes(scene: Scene, n_particles: int) -> int:
     p = scene["numerics.processes"]
