@@ -1,4 +1,4 @@
-"""The ``tubedem`` command line: ``run``, ``report``, ``explain``, ``render``, ``schema``, ``theory``.
+"""The ``tubedem`` command line: ``run``, ``pack``, ``report``, ``explain``, ``render``, ``schema``, ``theory``.
 
 User mistakes (a bad scene, an unreachable target, a missing engine) end with one line on stderr
 and exit status 2, never a traceback; a LIGGGHTS stage that fails ends with status 1.
@@ -38,6 +38,18 @@ def _cmd_run(args) -> int:
                         for k, v in summary["stability"]["violations"].items())
         print(f"tubedem: run is unstable: {bad}; see {out}/instruments.csv", file=sys.stderr)
         return 3
+    return 0
+
+
+def _cmd_pack(args) -> int:
+    from .pipeline import Run
+    from .scene import load
+
+    scene = load(args.scene)
+    out = args.out or f"results/{scene['scene.name']}"
+    echo = lambda msg: print(msg, file=sys.stderr)
+    digest = Run(scene, out, progress=None, echo=echo).execute(packing_only=True)
+    print(json.dumps(digest | {"packing_dir": f"{out}/packing"}, indent=2))
     return 0
 
 
@@ -91,6 +103,10 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--resume", action="store_true",
                    help="continue a killed piston stage in --out from its newest restart file")
     r.set_defaults(func=_cmd_run)
+    k = sub.add_parser("pack", help="build only the packing of a scene (packing/ of the run directory)")
+    k.add_argument("scene")
+    k.add_argument("--out", help="run directory (default results/<scene name>)")
+    k.set_defaults(func=_cmd_pack)
     p = sub.add_parser("report", help="redraw the plots and report.md of a finished run directory")
     p.add_argument("run_dir")
     p.set_defaults(func=_cmd_report)

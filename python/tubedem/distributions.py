@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.special import ndtr, ndtri
@@ -113,8 +113,13 @@ class SizeDistribution(ABC):
         """Diameter of the grain of mean volume, E[d^3]^(1/3)."""
         return self.moment(3) ** (1.0 / 3.0)
 
+    def count_for_bed(self, solid_fraction: float, area_m2: float, length_m: float) -> int:
+        """Number of grains that fill length L of a section of area A at solid fraction phi: phi A L / E[V]."""
+        return max(1, int(round(solid_fraction * area_m2 * length_m / self.mean_volume_m3)))
+
     def expected_fractions(self, edges_m) -> np.ndarray:
-        """Expected number fraction of grains in each bin [edges[i], edges[i+1]]."""
+        """Expected number fraction of grains in each bin [edges[i], edges[i+1]) (last bin closed), as
+        numpy.histogram counts them."""
         return np.diff(self.cdf(np.asarray(edges_m, float)))
 
     def summary(self) -> dict:
@@ -150,6 +155,9 @@ class Monodisperse(SizeDistribution):
 
     def cdf(self, d):
         return np.where(np.asarray(d, float) >= self.diameter_m, 1.0, 0.0)
+
+    def expected_fractions(self, edges_m):
+        return np.histogram([self.diameter_m], np.asarray(edges_m, float))[0].astype(float)
 
     def scaled(self, factor):
         return Monodisperse(self.diameter_m * factor)
@@ -370,6 +378,9 @@ class Discrete(SizeDistribution):
     def cdf(self, d):
         d = np.asarray(d, float)
         return np.sum(self._f * (d[..., None] >= self._d), axis=-1)
+
+    def expected_fractions(self, edges_m):
+        return np.histogram(self._d, np.asarray(edges_m, float), weights=self._f)[0]
 
     def scaled(self, factor):
         return Discrete(tuple(v * factor for v in self.diameters_m), self.number_fractions)

@@ -79,10 +79,10 @@ class CircularSection:
         return self.radius_m - (np.hypot(np.asarray(x, float), np.asarray(y, float)) + np.asarray(r, float))
 
     def random_xy(self, n: int, rng: np.random.Generator, margin_m: float = 0.0):
-        """``n`` points (x, y) uniform over the section shrunk by ``margin_m`` from the wall."""
-        a = self.radius_m - margin_m
-        if a <= 0:
-            raise ValueError(f"margin {margin_m:g} m leaves no room in a circle of radius {self.radius_m:g} m")
+        """``n`` points (x, y) uniform over the section shrunk by ``margin_m`` (scalar or per point) from the wall."""
+        a = self.radius_m - np.asarray(margin_m, float)
+        if np.any(a <= 0):
+            raise ValueError(f"a margin of {np.max(margin_m):g} m leaves no room in a circle of radius {self.radius_m:g} m")
         u = rng.random((n, 2))
         rho = a * np.sqrt(u[:, 0])
         t = 2.0 * math.pi * u[:, 1]
@@ -162,11 +162,12 @@ class RectangularSection:
         return np.minimum(dx, dy) - np.asarray(r, float)
 
     def random_xy(self, n: int, rng: np.random.Generator, margin_m: float = 0.0):
-        """``n`` points (x, y) uniform over the section shrunk by ``margin_m`` from every wall."""
+        """``n`` points (x, y) uniform over the section shrunk by ``margin_m`` (scalar or per point) from every wall."""
         hx, hy = self.half_widths_m
-        ax, ay = hx - margin_m, hy - margin_m
-        if ax <= 0 or ay <= 0:
-            raise ValueError(f"margin {margin_m:g} m leaves no room in a {self.width_x_m:g} x {self.width_y_m:g} m rectangle")
+        m = np.asarray(margin_m, float)
+        ax, ay = hx - m, hy - m
+        if np.any(ax <= 0) or np.any(ay <= 0):
+            raise ValueError(f"a margin of {np.max(m):g} m leaves no room in a {self.width_x_m:g} x {self.width_y_m:g} m rectangle")
         u = rng.random((n, 2))
         return ax * (2.0 * u[:, 0] - 1.0), ay * (2.0 * u[:, 1] - 1.0)
 

@@ -76,12 +76,18 @@ class Run:
         self.steps: dict[str, int] = {}
 
     # ---------------------------------------------------------------------------------------
-    def execute(self) -> dict:
+    def execute(self, packing_only: bool = False) -> dict:
+        """Every stage; with ``packing_only`` the bed alone (packing/, ``tubedem pack``)."""
         self._prepare_dir()
         try:
-            self.pour()
-            self.shrink()
+            if self.scene["packing.method"] == "pour":
+                self.pour()
+                self.shrink()
+            else:
+                self.generate()
             self.perturb()
+            if packing_only:
+                return self.packing_stats | {"stage_wall_time_s": dict(self.wall)}
             self.piston()
             self.analyse()
         except BaseException as exc:
@@ -163,6 +169,29 @@ class Run:
                                f"(rms speed {vrms:.3g} m/s > pour.rest_speed_m_s); allowed: a longer time")
         self.dt_pour = info["dt_s"]
 
+    # -- stage 1a': a Python generator instead of the LIGGGHTS pour and the shrink ------------------
+    def generate(self) -> None:
+        from types import SimpleNamespace
+        from .dumps import Frame
+        from .generators import build_packing
+
+        s = self.scene
+        t0 = time.perf_counter()
+        self.echo(f"[generate] {s['packing.method']} packing in Python")
+        pk = build_packing(s)
+        self.wall["generate"] = time.perf_counter() - t0
+        n = len(pk.radii_m)
+        self.n, self.processes, self.dt_pour = n, _processes(s, n), None
+        x, y, z = pk.positions_m.T
+        cols = {"id": np.arange(1, n + 1, dtype=float), "type": np.ones(n), "x": x.copy(), "y": y.copy(),
+                "z": z.copy(), "radius": pk.radii_m.copy()}
+        self.poured = Frame(0, None, np.array(_box(self.section, pk.z_hi_m + 4 * pk.radii_m.max())), cols)
+        self.shrunk = SimpleNamespace(factor=float(pk.info.get("shrink_factor", 1.0)), solid_fraction=pk.solid_fraction,
+                                      lid_z_m=float(pk.z_hi_m), poured_solid_fraction=pk.info.get("deposited_solid_fraction"))
+        self.radius = pk.radii_m
+        self.shrink_overlap = max_overlap_over_radius(x, y, z, pk.radii_m)
+        self._write_shrunk()
+
     # -- stage 1b: shrink ---------------------------------------------------------------------
     def _check_bed(self, f, stage: str, n: int) -> None:
         """A stage that lost grains or produced NaN cannot feed the next one."""
@@ -182,21 +211,27 @@ class Run:
         self.shrunk = sh
         self.shrink_overlap = max_overlap_over_radius(f["x"], f["y"], f["z"], sh.radius)
         self.radius = sh.radius
+        self._write_shrunk()
+
+    def _write_shrunk(self) -> None:
+        """The shrunk bed with its random perturbation velocities, for the perturb stage."""
+        s, f = self.scene, self.poured
         rng = np.random.default_rng(s["scene.seed"])
         v = random_velocities(f.n_atoms, s["perturb.speed_m_s"], rng)
-        self.top = sh.lid_z_m + 4.0 * float(sh.radius.max())
-        write_data(self.out / "packing" / "shrunk.data", f["id"], f["type"], f["x"], f["y"], f["z"], sh.radius,
+        self.top = self.shrunk.lid_z_m + 4.0 * float(self.radius.max())
+        write_data(self.out / "packing" / "shrunk.data", f["id"], f["type"], f["x"], f["y"], f["z"], self.radius,
                    s["material.density_kg_m3"], _box(self.section, self.top), v)
-        r = float(sh.radius.mean())
-        self.dt = piston_dt(s, float(sh.radius.min()))
-        number_density = f.n_atoms / (self.section.area_m2 * sh.lid_z_m)
-        self.mfp = mean_free_path_m(number_density, 2 * r)
+        self.dt = piston_dt(s, float(self.radius.min()))
+        number_density = f.n_atoms / (self.section.area_m2 * self.shrunk.lid_z_m)
+        self.mfp = mean_free_path_m(number_density, 2 * float(self.radius.mean()))
 
     # -- stage 1c: perturb --------------------------------------------------------------------
     def perturb(self) -> None:
         s = self.scene
         values, steps = perturb_values(s, float(self.radius.min()), float(self.radius.max()),
                                        self.shrunk.lid_z_m, self.mfp)
+        if s["packing.method"] in ("relaxation", "lattice"):
+            steps = 0          # Menikoff & Kober's beds are used as built (no Borg & Vogler perturbation)
         self.perturb_time_s = steps * self.dt
         if steps:
             self._stage(Stage("perturb", "in.perturb", values, total_steps=steps, processes=self.processes))
@@ -214,6 +249,7 @@ class Run:
             "n_particles": int(f.n_atoms),
             "phi0": self.shrunk.solid_fraction,
             "poured_solid_fraction": self.shrunk.poured_solid_fraction,
+            "packing_method": self.scene["packing.method"],
             "shrink_factor": self.shrunk.factor,
             "particle_diameter_m": float(2 * np.mean(f["radius"])),
             "bed_length_m": self.shrunk.lid_z_m,
@@ -223,10 +259,22 @@ class Run:
             "max_overlap_over_radius": ov,
             "max_wall_overlap_over_radius": max(0.0, wall_ov),
         }
-        (self.out / "packing" / "packing.json").write_text(json.dumps(self.packing_stats, indent=2) + "\n")
-        self.echo(f"[packing] {f.n_atoms} grains, phi0 = {self.shrunk.solid_fraction:.4f} "
-                  f"(poured {self.shrunk.poured_solid_fraction:.4f}), d = {2e3 * np.mean(f['radius']):.4g} mm, "
+        self._packing_report(f)
+        poured = self.shrunk.poured_solid_fraction
+        self.echo(f"[packing] {f.n_atoms} grains, phi0 = {self.shrunk.solid_fraction:.4f}, "
+                  + (f"poured {poured:.4f}, " if poured else "") + f"d = {2e3 * np.mean(f['radius']):.4g} mm, "
                   f"max overlap {100 * ov:.2g}% of r")
+
+    def _packing_report(self, f) -> None:
+        """packing.json (these numbers plus the statistics of packstats) and packing.png."""
+        from .packstats import Packing, packing_stats, plot_packing, write_packing_json
+
+        pk = Packing(np.column_stack([f["x"], f["y"], f["z"]]), np.asarray(f["radius"], float), self.section,
+                     0.0, self.shrunk.lid_z_m, generator=self.scene["packing.method"])
+        stats = packing_stats(pk, self.scene.size_distribution())
+        stats.update(self.packing_stats)
+        write_packing_json(stats, self.out / "packing" / "packing.json")
+        plot_packing(stats, self.out / "packing" / "packing.png")
 
     # -- stage 2: piston ----------------------------------------------------------------------
     def piston(self, restart_file: Path | None = None) -> None:

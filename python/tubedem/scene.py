@@ -84,6 +84,9 @@ SCHEMA: tuple[Key, ...] = (
     Key("bed", "large_volume_fraction", float, 0.5, "Share of the solid volume in large grains when bed.size_ratio > 1.", lo=0.0, hi=1.0, lo_open=True, hi_open=True),
     Key("bed", "solid_fraction", float, REQUIRED, "Target solid fraction phi0 of the bed after pour-and-shrink.", lo=0.05, hi=0.74, lo_open=True),
 
+    Key("packing", "method", str, "pour", "How the bed is built: 'pour' (LIGGGHTS pour-shrink-perturb), 'deposition' (geometric sequential deposition in Python, then shrink and the LIGGGHTS perturbation), 'relaxation' (Menikoff & Kober overlap relaxation), 'lattice' (a regular lattice with random shrink, the ordered control case).", choices=("pour", "deposition", "relaxation", "lattice")),
+    Key("packing", "lattice", str, "fcc", "Lattice of packing.method = 'lattice'.", choices=("fcc", "hcp", "sc")),
+
     Key("pour", "youngs_modulus_pa", float, 5e6, "Grain modulus while pouring (only the geometry of the poured bed is kept).", "Pa", lo=5e6),
     Key("pour", "restitution", float, 0.3, "Restitution while pouring (strong damping settles the bed fast).", lo=0, hi=1, lo_open=True),
     Key("pour", "friction", float, 0.0, "Grain and wall friction while pouring (Borg & Vogler pour frictionless).", lo=0, hi=10),
@@ -135,6 +138,20 @@ class Scene:
     values: dict[str, Any]
     source: str = ""
     text: str = field(default="", repr=False)
+    distribution_table: dict | None = None
+
+    def size_distribution(self):
+        """The grain-size distribution: the [distribution] table, else one or two sizes from [bed]."""
+        from .distributions import Discrete, Monodisperse, distribution_from_dict
+
+        if self.distribution_table is not None:
+            return distribution_from_dict(self.distribution_table, prefix="distribution")
+        d, ratio = self.values["bed.particle_diameter_m"], self.values["bed.size_ratio"]
+        if ratio == 1.0:
+            return Monodisperse(d)
+        f = self.values["bed.large_volume_fraction"]
+        numbers = [f / d**3, (1 - f) / (d / ratio) ** 3]
+        return Discrete((d, d / ratio), (numbers[0] / sum(numbers), numbers[1] / sum(numbers)))
 
     def __getitem__(self, path: str) -> Any:
         return self.values[path]
@@ -197,7 +214,10 @@ def _close_matches(name: str, options) -> str:
 def from_dict(data: dict, source: str = "", text: str = "") -> Scene:
     """Validate a parsed TOML document and fill in defaults."""
     values: dict[str, Any] = {}
+    distribution = data.get("distribution")
     for section, body in data.items():
+        if section == "distribution":
+            continue
         if section not in _BY_SECTION:
             raise SceneError(f"scene section [{section}] is unknown{_close_matches(section, _BY_SECTION)}; "
                              f"allowed sections: {', '.join(_BY_SECTION)}")
@@ -215,8 +235,27 @@ def from_dict(data: dict, source: str = "", text: str = "") -> Scene:
                 raise SceneError(f"scene key {key.path} is missing: it is required, {key.allowed()}")
             values[key.path] = key.default
     scene = Scene(values, source=source, text=text)
+    if distribution is not None:
+        scene.distribution_table = _check_distribution(distribution, scene)
     _check_consistency(scene)
     return scene
+
+
+def _check_distribution(table, scene: Scene) -> dict:
+    """The [distribution] table: a grain-size distribution for the Python packing generators."""
+    from .distributions import distribution_from_dict
+    from .packing import PackingError
+
+    if not isinstance(table, dict):
+        raise SceneError("scene key distribution must be a [distribution] table, not a value")
+    if scene["packing.method"] == "pour":
+        raise SceneError("scene section [distribution] needs a Python packing generator; allowed with "
+                         "packing.method = 'pour': bed.particle_diameter_m and bed.size_ratio")
+    try:
+        distribution_from_dict(table, prefix="distribution")
+    except PackingError as exc:
+        raise SceneError(str(exc)) from None
+    return table
 
 
 def _check_consistency(s: Scene) -> None:
