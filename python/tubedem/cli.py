@@ -1,4 +1,4 @@
-"""The ``tubedem`` command line: ``run``, ``pack``, ``report``, ``explain``, ``render``, ``schema``, ``theory``.
+"""The ``tubedem`` command line: ``run``, ``pack``, ``report``, ``explain``, ``render``, ``schema``, ``theory``, ``study``.
 
 User mistakes (a bad scene, an unreachable target, a missing engine) end with one line on stderr
 and exit status 2, never a traceback; a LIGGGHTS stage that fails ends with status 1.
@@ -119,15 +119,12 @@ def build_parser() -> argparse.ArgumentParser:
     g.set_defaults(func=_cmd_render)
     s = sub.add_parser("schema", help="print every scene key as a markdown table")
     s.set_defaults(func=_cmd_schema)
-    try:
-        from .theory_cli import add_theory_parser, run_theory
-    except ImportError:  # pragma: no cover - the theory module is optional at import time
-        pass
-    else:
-        add_theory_parser(sub)
-        for name, action in sub.choices.items():
-            if name == "theory":
-                action.set_defaults(func=run_theory)
+    from .study import add_study_parser
+    from .theory_cli import add_theory_parser, run_theory
+
+    add_theory_parser(sub)
+    sub.choices["theory"].set_defaults(func=run_theory)
+    add_study_parser(sub)          # sets its own func
     return ap
 
 

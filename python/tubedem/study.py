@@ -1,0 +1,836 @@
+"""The accuracy-cost study (``tubedem study accuracy``): what each numerical knob buys and costs.
+
+Each knob (time step, stiffness softening, section resolution, bed length, frames, slice width,
+packing seed) is swept on its own around a base scene, the others held at the base scene's values.
+Every knob value goes through the scene dictionary and :func:`tubedem.scene.from_dict`, so a value
+the scene schema refuses is refused here too, before anything runs. Each point is run for several
+packing seeds (the seed-to-seed spread) and repeats (the median wall time), and three errors are
+measured: the fitted friction length against delta/(mu_w K) (theory), the fitted friction length
+against the most refined value of the same knob (same seed), and the energy-budget residual. The
+wave-speed errors of the issue need the dynamic-waves issue and are not measured. The study writes
+study.csv, study_runs.csv, study.md, frontier.png (error against wall time, Pareto points marked)
+and recommendation.json (cheapest setting for 1, 5 and 10% friction-length accuracy, its cost in
+CPU-seconds per thousand particles per millimetre of piston travel).
+"""
+from __future__ import annotations
+
+import argparse
+import copy
+import csv
+import hashlib
+import json
+import math
+import resource
+import shutil
+import statistics
+import sys
+import tomllib
+import types
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+EXIT_BAD_INPUT = 2
+ACCURACY_LEVELS = (0.01, 0.05, 0.10)
+SEED_STEP = 1000            # seeds of a point: base, base + 1000, ... (next_prime keeps them distinct)
+LIGGGHTS_MODULUS_FLOOR_PA = 5e6
+US_NOTE = "needs the dynamic-waves issue"
+ERRORS = {   # column stem -> (label, what it is measured against)
+    "err_theory": ("friction length vs delta/(mu_w K)", "theory"),
+    "err_finest": ("friction length vs most refined run", "the most refined value of the knob, same seed"),
+    "err_energy": ("energy-budget residual", "stability.energy_residual_max"),
+}
+
+
+class StudyInputError(ValueError):
+    """Bad input for one option; the message is one line naming the option and what is allowed."""
+
+
+# ------------------------------------------------------------------------------------------
+# Knobs
+# ------------------------------------------------------------------------------------------
+def _set(d: dict, path: str, value) -> None:
+    section, name = path.split(".")
+    d.setdefault(section, {})[name] = value
+
+
+@dataclass(frozen=True)
+class Knob:
+    """One knob: how a value edits the scene dictionary, its reference and allowed range."""
+
+    name: str
+    doc: str
+    setting: str                                     # what a value sets, for tables
+    reference: Callable                              # base Scene -> value of the base scene
+    apply: Callable                                  # (raw dict, base Scene, value) -> None
+    bounds: Callable                                 # base Scene -> (lo, lo_open, hi)
+    defaults: Callable                               # base Scene -> default values
+    refined: str = "min"                             # which end is most refined: "min", "max", "" (none)
+    integer: bool = False
+
+    def allowed(self, base) -> str:
+        lo, lo_open, hi = self.bounds(base)
+        kind = "integers" if self.integer else "numbers"
+        return f"{kind} {'>' if lo_open else '>='} {lo:g} and <= {hi:g}"
+
+    def check(self, base, value: float) -> None:
+        lo, lo_open, hi = self.bounds(base)
+        if value < lo or (lo_open and value == lo) or value > hi:
+            raise StudyInputError(f"--values {value:g} for --knob {self.name}: must be {self.allowed(base)}"
+                                  + self._why_floor(base, value))
+
+    def _why_floor(self, base, value) -> str:
+        if self.name == "stiffness" and value < self.bounds(base)[0]:
+            e = value * base["material.youngs_modulus_pa"]
+            return (f" (gives material.youngs_modulus_pa = {e:.3g} Pa, below LIGGGHTS' floor "
+                    f"{LIGGGHTS_MODULUS_FLOOR_PA:g} Pa)")
+        return ""
+
+
+def _with_reference(values, base, knob_ref) -> list[float]:
+    return sorted(set(values) | {knob_ref(base)})
+
+
+def _apply_bed_length(d, base, value):
+    diam = base["bed.particle_diameter_m"]
+    ratio = value / (base["bed.length_m"] / diam)
+    _set(d, "bed.length_m", value * diam)
+    # the stroke (a cap when the scene has a target stress) keeps the same strain of the bed
+    _set(d, "piston.stroke_m", base["piston.stroke_m"] * ratio)
+
+
+def _width_key(b) -> str:
+    return "tube.width_x_m" if b.values.get("tube.section", "circle") == "rectangle" else "tube.diameter_m"
+
+
+def _section_ref(b):
+    return round(b[_width_key(b)] / b["bed.particle_diameter_m"], 9)
+
+
+def _apply_section(d, base, value):
+    key = _width_key(base)
+    _set(d, key, float(value) * base["bed.particle_diameter_m"])
+    if key == "tube.width_x_m" and base["tube.width_y_m"]:     # a rectangle keeps its aspect ratio
+        _set(d, "tube.width_y_m", base["tube.width_y_m"] * float(value) / _section_ref(base))
+
+
+def _length_ref(b):
+    return round(b["bed.length_m"] / b["bed.particle_diameter_m"], 9)
+
+
+def _slices_ref(b):
+    return round(b.slice_width_m / b["bed.particle_diameter_m"], 9)
+
+
+def _dt_ref(b):
+    return b["numerics.dt_fraction_rayleigh"]
+
+
+KNOBS: dict[str, Knob] = {k.name: k for k in (
+    Knob("dt_fraction", "time step as a fraction of the Rayleigh time", "numerics.dt_fraction_rayleigh",
+         _dt_ref,
+         lambda d, b, v: _set(d, "numerics.dt_fraction_rayleigh", float(v)),
+         lambda b: (0.0, True, 2.0 if b["numerics.allow_unsafe_timestep"] else 0.35),
+         lambda b: _with_reference([0.05, 0.1, 0.25], b, _dt_ref), refined="min"),
+    Knob("stiffness", "Young's modulus over the base scene's (the time step follows it)",
+         "material.youngs_modulus_pa = factor x base",
+         lambda b: 1.0,
+         lambda d, b, v: _set(d, "material.youngs_modulus_pa", float(v) * b["material.youngs_modulus_pa"]),
+         lambda b: (LIGGGHTS_MODULUS_FLOOR_PA / b["material.youngs_modulus_pa"], False, 1e3),
+         lambda b: [v for v in (0.3, 1.0, 3.0, 10.0)
+                    if v * b["material.youngs_modulus_pa"] >= LIGGGHTS_MODULUS_FLOOR_PA], refined="max"),
+    Knob("section", "tube diameter (a rectangle's width along x) over particle diameter",
+         "tube.diameter_m = value x d", _section_ref, _apply_section,
+         lambda b: (0.0, True, 100.0),
+         lambda b: _with_reference([4.0, 6.0, 14.0], b, _section_ref), refined="max"),
+    Knob("bed_length", "bed length in particle diameters (the stroke scales with it)",
+         "bed.length_m = value x d",
+         _length_ref, _apply_bed_length,
+         lambda b: (0.0, True, 1000.0),
+         lambda b: _with_reference([20.0, 60.0], b, _length_ref), refined="max"),
+    Knob("frames", "dumped frames of the piston stage", "output.frames",
+         lambda b: b["output.frames"],
+         lambda d, b, v: _set(d, "output.frames", int(v)),
+         lambda b: (1, False, 100000),
+         lambda b: _with_reference([10, 80], b, lambda s: s["output.frames"]), refined="max", integer=True),
+    Knob("slices", "slice width in particle diameters", "output.slice_width_m = value x d",
+         _slices_ref,
+         lambda d, b, v: _set(d, "output.slice_width_m", float(v) * b["bed.particle_diameter_m"]),
+         lambda b: (0.0, True, 0.5 * b["bed.length_m"] / b["bed.particle_diameter_m"]),
+         lambda b: _with_reference([0.5, 2.0], b, _slices_ref), refined="min"),
+    Knob("seed", "packing realisation (scene.seed)", "scene.seed",
+         lambda b: b["scene.seed"],
+         lambda d, b, v: _set(d, "scene.seed", int(v)),
+         lambda b: (1, False, 2**31 - 1),
+         lambda b: [b["scene.seed"] + SEED_STEP * k for k in range(4)], refined="", integer=True),
+)}
+
+
+# ------------------------------------------------------------------------------------------
+# Scenes of a sweep
+# ------------------------------------------------------------------------------------------
+def toml_text(d: dict) -> str:
+    """A scene dictionary as TOML (tables of str, bool, int and float values)."""
+    out = []
+    for section, body in d.items():
+        out.append(f"[{section}]")
+        for name, value in body.items():
+            if isinstance(value, bool):
+                text = "true" if value else "false"
+            elif isinstance(value, str):
+                text = json.dumps(value)
+            else:
+                text = repr(value)
+            out.append(f"{name} = {text}")
+        out.append("")
+    return "\n".join(out)
+
+
+def scene_key(scene) -> str:
+    """Identity of what a scene runs: equal keys give the same run (the slice width is resolved)."""
+    values = dict(scene.values)
+    values["output.slice_width_m"] = scene.slice_width_m
+    for k in ("scene.name", "scene.description"):
+        values.pop(k, None)
+    blob = json.dumps(values, sort_keys=True, default=repr)
+    return hashlib.sha1(blob.encode()).hexdigest()[:16]
+
+
+@dataclass
+class Point:
+    knob: str
+    value: float
+    seeds: list[int]
+    scenes: dict = field(default_factory=dict)      # seed -> Scene
+
+
+def parse_values(knob: Knob, text: str) -> list[float]:
+    items = [t.strip() for t in text.split(",")]
+    if not text.strip() or any(not t for t in items):
+        raise StudyInputError(f"--values {text!r} for --knob {knob.name}: must be a comma-separated list of "
+                              f"numbers, e.g. --values 0.05,0.1,0.2")
+    out = []
+    for t in items:
+        try:
+            v = float(t)
+        except ValueError:
+            raise StudyInputError(f"--values {t!r} for --knob {knob.name}: not a number; allowed: a "
+                                  f"comma-separated list of numbers, e.g. --values 0.05,0.1,0.2") from None
+        if not math.isfinite(v):
+            raise StudyInputError(f"--values {t!r} for --knob {knob.name}: must be a finite number")
+        if knob.integer:
+            if v != int(v):
+                raise StudyInputError(f"--values {t!r} for --knob {knob.name}: must be an integer")
+            v = int(v)
+        out.append(v)
+    return sorted(set(out))
+
+
+def build_points(base_raw: dict, base, knob_values: dict[str, list[float]], n_seeds: int) -> list[Point]:
+    """Every (knob, value) point with its validated scenes, one per seed; raises StudyInputError."""
+    from .scene import SceneError, from_dict
+    from .stages import pour_values
+
+    seeds = [base["scene.seed"] + SEED_STEP * k for k in range(n_seeds)]
+    points = []
+    for name, values in knob_values.items():
+        knob = KNOBS[name]
+        for v in values:
+            knob.check(base, v)
+            p = Point(name, v, [int(v)] if name == "seed" else list(seeds))
+            for seed in p.seeds:
+                d = copy.deepcopy(base_raw)
+                knob.apply(d, base, v)
+                if name != "seed":
+                    _set(d, "scene.seed", seed)
+                try:
+                    sc = from_dict(d, source=base.source, text=toml_text(d))
+                    pour_values(sc)          # the pour's own checks (a tube too narrow to pour into)
+                except SceneError as exc:
+                    raise StudyInputError(f"--values {v:g} for --knob {name} is refused by the scene: {exc}") from None
+                p.scenes[seed] = sc
+            points.append(p)
+    return points
+
+
+# ------------------------------------------------------------------------------------------
+# Running
+# ------------------------------------------------------------------------------------------
+def run_metrics(summary: dict, liggghts_cpu_s: float | None = None) -> dict:
+    """The cost and accuracy numbers of one finished run, from its summary.json.
+
+    ``liggghts_cpu_s`` is the CPU time the LIGGGHTS processes of the run used (all stages); over
+    their wall time x processes it gives the CPU share, below 1 when other work shared the cores.
+    """
+    wall = summary.get("stage_wall_time_s", {})
+    steps = summary.get("steps", {})
+    n = summary.get("n_particles")
+    w_piston = wall.get("piston")
+    s_piston = steps.get("piston")
+    dt, u = summary.get("timestep_s"), summary.get("piston_speed_m_s")
+    procs = summary.get("processes") or 1
+    travel = s_piston * dt * u if None not in (s_piston, dt, u) else None
+    stab = summary.get("stability") or {}
+    nan = float("nan")
+    ok_p = bool(w_piston and s_piston and n and travel)
+    engine_wall = sum(v for k, v in wall.items() if k != "analysis" and v is not None)
+    return {
+        "n_particles": n,
+        "processes": procs,
+        "steps_piston": s_piston,
+        "timestep_s": dt,
+        "piston_travel_m": travel,
+        "wall_total_s": sum(v for v in wall.values() if v is not None),
+        "wall_piston_s": w_piston if w_piston is not None else nan,
+        "particle_steps_per_s": n * s_piston / w_piston if ok_p else nan,
+        "cpu_s_per_kparticle_mm": w_piston * procs / (n / 1e3) / (travel * 1e3) if ok_p else nan,
+        "liggghts_cpu_s": liggghts_cpu_s if liggghts_cpu_s is not None else nan,
+        "cpu_share": liggghts_cpu_s / (engine_wall * procs) if liggghts_cpu_s and engine_wall else nan,
+        "friction_length_fit_m": summary.get("friction_length_fit_m", nan),
+        "friction_length_theory_m": summary.get("friction_length_theory_m", nan),
+        "friction_length_rel_error": summary.get("friction_length_rel_error", nan),
+        "energy_residual_max": stab.get("energy_residual_max") if stab.get("energy_residual_max") is not None else nan,
+        "stable": summary.get("stable"),
+    }
+
+
+@dataclass
+class RunRecord:
+    key: str
+    seed: int
+    repeat: int
+    run_dir: str
+    ok: bool
+    error: str = ""
+    metrics: dict = field(default_factory=dict)
+
+
+class Runner:
+    """Runs scenes into ``out/runs/<key>-r<repeat>``, once per distinct scene, and resumes finished ones."""
+
+    def __init__(self, out: Path, keep_runs: bool = False, echo=None):
+        self.out = out
+        self.keep_runs = keep_runs
+        self.echo = echo or (lambda msg: print(msg, file=sys.stderr, flush=True))
+        self.records: dict[tuple[str, int], RunRecord] = {}
+
+    def run(self, scene, seed: int, repeat: int, label: str) -> RunRecord:
+        from .pipeline import Run
+
+        key = scene_key(scene)
+        if (key, repeat) in self.records:
+            return self.records[(key, repeat)]
+        d = self.out / "runs" / f"{key}-r{repeat}"
+        stamp, cpu_file = d / "study_scene.json", d / "study_cpu.json"
+        canon = json.dumps(scene.values, sort_keys=True, default=repr)
+        if (d / "summary.json").is_file() and stamp.is_file() and stamp.read_text() == canon:
+            cpu = json.loads(cpu_file.read_text())["liggghts_cpu_s"] if cpu_file.is_file() else None
+            rec = RunRecord(key, seed, repeat, str(d), True,
+                            metrics=run_metrics(json.loads((d / "summary.json").read_text()), cpu))
+            self.echo(f"[study] {label} seed {seed} repeat {repeat + 1}: reused {d}")
+        else:
+            d.mkdir(parents=True, exist_ok=True)
+            before = resource.getrusage(resource.RUSAGE_CHILDREN)
+            try:
+                summary = Run(scene, d, progress=False, echo=lambda *a, **k: None).execute()
+            except KeyboardInterrupt:
+                raise
+            except Exception as exc:    # a failed point is a result of the study, not its end
+                msg = " ".join(f"{exc.__class__.__name__}: {exc}".split())
+                rec = RunRecord(key, seed, repeat, str(d), False, error=msg)
+                self.echo(f"[study] {label} seed {seed} repeat {repeat + 1}: FAILED ({msg[:200]})")
+            else:
+                after = resource.getrusage(resource.RUSAGE_CHILDREN)
+                cpu = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
+                cpu_file.write_text(json.dumps({"liggghts_cpu_s": cpu}) + "\n")
+                stamp.write_text(canon)
+                rec = RunRecord(key, seed, repeat, str(d), True, metrics=run_metrics(summary, cpu))
+                m = rec.metrics
+                self.echo(f"[study] {label} seed {seed} repeat {repeat + 1}: {m['wall_total_s']:.1f} s "
+                          f"(piston {m['wall_piston_s']:.1f} s), {m['n_particles']} grains, friction length "
+                          f"error {_pct(m['friction_length_rel_error'])}")
+            if not self.keep_runs:
+                for sub in ("dumps", "packing", "vtk"):
+                    shutil.rmtree(d / sub, ignore_errors=True)
+        self.records[(key, repeat)] = rec
+        return rec
+
+
+def _pct(x) -> str:
+    return "n/a" if x is None or not math.isfinite(x) else f"{100 * x:+.2f}%"
+
+
+# ------------------------------------------------------------------------------------------
+# Aggregation: one row per point
+# ------------------------------------------------------------------------------------------
+def _finite(xs):
+    return [x for x in xs if x is not None and isinstance(x, (int, float)) and math.isfinite(x)]
+
+
+def _median(xs) -> float:
+    xs = _finite(xs)
+    return float(statistics.median(xs)) if xs else float("nan")
+
+
+def _spread(xs) -> float:
+    """Seed-to-seed spread: the sample standard deviation of the signed per-seed values."""
+    xs = _finite(xs)
+    return float(statistics.stdev(xs)) if len(xs) >= 2 else float("nan")
+
+
+def error_stats(signed: list[float]) -> tuple[float, float, float, bool]:
+    """(median |e|, max |e|, spread of e, error below the spread) over the seeds of a point."""
+    xs = _finite(signed)
+    if not xs:
+        nan = float("nan")
+        return nan, nan, nan, False
+    err = float(statistics.median(abs(x) for x in xs))
+    spread = _spread(xs)
+    return err, max(abs(x) for x in xs), spread, bool(math.isfinite(spread) and err < spread)
+
+
+def aggregate(points: list[Point], results: dict, base) -> list[dict]:
+    """Rows of the study table. ``results[(knob, value)][seed]`` is the list of RunRecords (repeats)."""
+    rows = []
+    by_knob: dict[str, list[Point]] = {}
+    for p in points:
+        by_knob.setdefault(p.knob, []).append(p)
+    for name, pts in by_knob.items():
+        knob = KNOBS[name]
+
+        def physics(p, seed):       # the first successful repeat carries the physics of a seed
+            recs = [r for r in results[(p.knob, p.value)][seed] if r.ok]
+            return recs[0].metrics if recs else None
+
+        ok_pts = [p for p in pts if any(physics(p, s) for s in p.seeds)]
+        ref = None
+        if knob.refined and ok_pts:
+            ref = (min if knob.refined == "min" else max)(ok_pts, key=lambda p: p.value)
+        if name == "seed":   # one seed per point: l against the median over seeds, spreads over the sweep
+            first = [physics(p, p.seeds[0]) or {} for p in pts]
+            l_med = _median([m.get("friction_length_fit_m") for m in first])
+            pools = {"err_theory": [m.get("friction_length_rel_error") for m in first],
+                     "err_finest": [(m["friction_length_fit_m"] - l_med) / l_med for m in first
+                                    if m and math.isfinite(l_med)],
+                     "err_energy": [m.get("energy_residual_max") for m in first]}
+        for p in pts:
+            recs = [r for s in p.seeds for r in results[(p.knob, p.value)][s]]
+            good = [r.metrics for r in recs if r.ok]
+            phys = {s: physics(p, s) for s in p.seeds}
+            th = [m["friction_length_rel_error"] for m in phys.values() if m]
+            en = [m["energy_residual_max"] for m in phys.values() if m]
+            fin = []
+            for s, m in phys.items():
+                if name == "seed":
+                    fin.append((m["friction_length_fit_m"] - l_med) / l_med if m and math.isfinite(l_med) else None)
+                    continue
+                r = physics(ref, s) if ref else None
+                if m and r and math.isfinite(r["friction_length_fit_m"]) and r["friction_length_fit_m"] > 0:
+                    fin.append((m["friction_length_fit_m"] - r["friction_length_fit_m"]) / r["friction_length_fit_m"])
+            row = {
+                "knob": name, "value": p.value, "setting": knob.setting,
+                "base_value": p.value == knob.reference(base),
+                "most_refined": ref is not None and p is ref,
+                "seeds": len(p.seeds), "runs": len(recs), "runs_failed": sum(not r.ok for r in recs),
+                "failure": next((r.error for r in recs if not r.ok), ""),
+                "stable": bool(good) and len(good) == len(recs) and all(m["stable"] is not False for m in good),
+                "n_particles": _median([m["n_particles"] for m in good]),
+                "processes": _median([m["processes"] for m in good]),
+                "steps_piston": _median([m["steps_piston"] for m in good]),
+                "piston_travel_mm": 1e3 * _median([m["piston_travel_m"] for m in good]),
+                "wall_total_median_s": _median([m["wall_total_s"] for m in good]),
+                "wall_piston_median_s": _median([m["wall_piston_s"] for m in good]),
+                "particle_steps_per_s": _median([m["particle_steps_per_s"] for m in good]),
+                "cpu_s_per_kparticle_mm": _median([m["cpu_s_per_kparticle_mm"] for m in good]),
+                "cpu_share": _median([m["cpu_share"] for m in good]),
+                "friction_length_fit_mm": 1e3 * _median([m["friction_length_fit_m"] for m in phys.values() if m]),
+                "friction_length_theory_mm": 1e3 * _median([m["friction_length_theory_m"] for m in phys.values() if m]),
+            }
+            for stem, signed in (("err_theory", th), ("err_finest", fin), ("err_energy", en)):
+                err, worst, spread, below = error_stats(signed)
+                if name == "seed":
+                    spread = _spread(pools[stem])
+                    below = bool(math.isfinite(spread) and math.isfinite(err) and err < spread)
+                row[stem] = err
+                row[stem + "_max"] = worst
+                row[stem + "_spread"] = spread
+                row[stem + "_below_spread"] = below
+            rows.append(row)
+    return rows
+
+
+# ------------------------------------------------------------------------------------------
+# Pareto front and recommendation
+# ------------------------------------------------------------------------------------------
+def pareto_front(costs, errors) -> list[bool]:
+    """True where no other point is at most as costly and at most as wrong, and better in one."""
+    pts = [(c, e) for c, e in zip(costs, errors)]
+    ok = [math.isfinite(c) and math.isfinite(e) for c, e in pts]
+    out = []
+    for i, (c, e) in enumerate(pts):
+        if not ok[i]:
+            out.append(False)
+            continue
+        dominated = any(ok[j] and c2 <= c and e2 <= e and (c2 < c or e2 < e)
+                        for j, (c2, e2) in enumerate(pts) if j != i)
+        out.append(not dominated)
+    return out
+
+
+def recommend(rows: list[dict], levels=ACCURACY_LEVELS) -> dict:
+    """For each accuracy level, the cheapest stable point whose every seed is within it.
+
+    Cost is CPU-seconds of the piston stage per thousand particles per millimetre of piston travel.
+    Against theory every point counts; against the most refined run the reference itself (zero by
+    construction) and the seed knob are left out.
+    """
+    def pick(stem, level, exclude_ref):
+        cands = [r for r in rows if r["stable"] and math.isfinite(r[stem + "_max"]) and r[stem + "_max"] <= level
+                 and math.isfinite(r["cpu_s_per_kparticle_mm"])
+                 and not (exclude_ref and (r["most_refined"] or r["knob"] == "seed"))]
+        if not cands:
+            return "not reached"
+        best = min(cands, key=lambda r: (r["cpu_s_per_kparticle_mm"], r["wall_total_median_s"]))
+        return {"knob": best["knob"], "value": best["value"], "setting": best["setting"],
+                "cpu_s_per_kparticle_mm": best["cpu_s_per_kparticle_mm"],
+                "wall_total_median_s": best["wall_total_median_s"], "n_particles": best["n_particles"],
+                "error": best[stem], "error_max_over_seeds": best[stem + "_max"],
+                "seed_spread": best[stem + "_spread"], "error_below_seed_spread": best[stem + "_below_spread"]}
+
+    out = {"criterion": "every seed's |relative error| <= level, run stable; cheapest by "
+                        "cpu_s_per_kparticle_mm (piston stage: wall time x MPI processes / thousand "
+                        "particles / mm of piston travel)",
+           "friction_length_vs_theory": {}, "friction_length_vs_finest": {},
+           "wave_speed_Us": {f"{round(100 * lv)}%": US_NOTE for lv in levels}}
+    for lv in levels:
+        tag = f"{round(100 * lv)}%"
+        out["friction_length_vs_theory"][tag] = pick("err_theory", lv, False)
+        out["friction_length_vs_finest"][tag] = pick("err_finest", lv, True)
+    return out
+
+
+def recommendation_text(rec: dict) -> str:
+    lines = ["Recommendation (cheapest settings found; cost in CPU-seconds per thousand particles per mm of "
+             "piston travel):"]
+    for what, title in (("friction_length_vs_theory", "friction length vs delta/(mu_w K)"),
+                        ("friction_length_vs_finest", "friction length vs the most refined run")):
+        for tag, r in rec[what].items():
+            if isinstance(r, str):
+                lines.append(f"  {title}, {tag}: {r}")
+            else:
+                lines.append(f"  {title}, {tag}: {r['knob']} = {r['value']:g} ({r['setting']}), "
+                             f"{r['cpu_s_per_kparticle_mm']:.3g} CPU-s/(1000 particles mm), "
+                             f"error {100 * r['error']:.2f}% (worst seed {100 * r['error_max_over_seeds']:.2f}%, "
+                             f"seed spread {_fmt_pct(r['seed_spread'])}), run {r['wall_total_median_s']:.0f} s")
+    for tag, r in rec["wave_speed_Us"].items():
+        lines.append(f"  wave speed Us, {tag}: {r}")
+    return "\n".join(lines)
+
+
+# ------------------------------------------------------------------------------------------
+# Outputs
+# ------------------------------------------------------------------------------------------
+CSV_COLUMNS = ["knob", "value", "setting", "base_value", "most_refined", "seeds", "runs", "runs_failed", "stable",
+               "n_particles", "processes", "steps_piston", "piston_travel_mm", "wall_total_median_s",
+               "wall_piston_median_s", "particle_steps_per_s", "cpu_s_per_kparticle_mm", "cpu_share",
+               "friction_length_fit_mm", "friction_length_theory_mm",
+               *[f"{s}{suf}" for s in ERRORS for suf in ("", "_max", "_spread", "_below_spread")],
+               "pareto_err_theory", "pareto_err_finest", "pareto_err_energy", "failure"]
+
+
+def _fmt_pct(x) -> str:
+    return "-" if x is None or not math.isfinite(x) else f"{100 * x:.2f}%"
+
+
+def _fmt(x, spec) -> str:
+    return "-" if x is None or (isinstance(x, float) and not math.isfinite(x)) else format(x, spec)
+
+
+def write_csv(rows: list[dict], path: Path) -> None:
+    with open(path, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=CSV_COLUMNS, extrasaction="ignore")
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
+
+
+def write_runs_csv(runs: list[tuple[str, float, RunRecord]], path: Path) -> None:
+    keys = list(run_metrics({}))
+    cols = ["knob", "value", "seed", "repeat", "ok", "error", "run_dir", *keys]
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(cols)
+        for knob, value, r in runs:
+            m = r.metrics or {}
+            w.writerow([knob, value, r.seed, r.repeat, r.ok, r.error, r.run_dir,
+                        *[(f"{m[k]:.6g}" if isinstance(m.get(k), float) else m.get(k, "")) for k in keys]])
+
+
+def _cell(r, stem) -> str:
+    e, s = r[stem], r[stem + "_spread"]
+    if not math.isfinite(e):
+        return "-"
+    text = f"{100 * e:.2f}% ± {_fmt_pct(s)}" if math.isfinite(s) else f"{100 * e:.2f}%"
+    if stem == "err_finest" and r["most_refined"]:
+        return "0 (reference)"
+    return text + (" (< spread)" if r[stem + "_below_spread"] else "")
+
+
+def markdown_table(rows: list[dict]) -> str:
+    head = ("| knob | value | grains | wall time median (s) | piston (s) | particle-steps/s | "
+            "CPU-s/(1000 p mm) | CPU share | l vs theory | l vs finest | energy residual | stable |")
+    out = [head, "|" + "---|" * (head.count("|") - 1)]
+    for r in rows:
+        mark = lambda stem: " **P**" if r.get("pareto_" + stem) else ""
+        out.append(f"| {r['knob']} | {r['value']:g}{'*' if r['base_value'] else ''} | {_fmt(r['n_particles'], '.0f')} | "
+                   f"{_fmt(r['wall_total_median_s'], '.1f')} | {_fmt(r['wall_piston_median_s'], '.1f')} | "
+                   f"{_fmt(r['particle_steps_per_s'], '.3g')} | {_fmt(r['cpu_s_per_kparticle_mm'], '.3g')} | "
+                   f"{_fmt(r.get('cpu_share', float('nan')), '.2f')} | "
+                   f"{_cell(r, 'err_theory')}{mark('err_theory')} | {_cell(r, 'err_finest')}{mark('err_finest')} | "
+                   f"{_cell(r, 'err_energy')}{mark('err_energy')} | "
+                   f"{'yes' if r['stable'] else ('FAILED' if r['runs_failed'] == r['runs'] else 'no')} |")
+    return "\n".join(out)
+
+
+def write_markdown(rows, rec, meta: dict, path: Path) -> None:
+    failures = [f"- {r['knob']} = {r['value']:g}: {r['failure']}" for r in rows if r["failure"]]
+    text = f"""# Accuracy-cost study of `{meta['scene']}`
+
+Command: `{meta['command']}`
+
+Base scene `{meta['scene']}`; every knob swept on its own, the others at the base scene's values;
+{meta['seeds']} seed(s) per point (scene.seed {', '.join(map(str, meta['seed_list']))}), {meta['repeats']} repeat(s)
+per seed; {meta['n_runs']} distinct runs, {meta['study_wall_s']:.0f} s in all.
+
+{markdown_table(rows)}
+
+Knobs: {'; '.join(f"`{k}`: {KNOBS[k].doc} ({KNOBS[k].setting})" for k in dict.fromkeys(r['knob'] for r in rows))}.
+
+- Errors are relative. Each cell is the median over seeds of |error| ± the seed-to-seed spread
+  (sample standard deviation of the signed error over seeds); "(< spread)" marks an error below
+  that spread, i.e. not resolved from the packing noise. For the `seed` knob (one seed per row) the
+  spread is that of the whole seed sweep and "l vs finest" is against the median over seeds.
+- l vs theory: fitted friction length against delta/(mu_w K) with K measured in the same run.
+  l vs finest: against the most refined value of the same knob (smallest time step, stiffest,
+  widest tube, longest bed, most frames, narrowest slices), seed by seed. Energy residual:
+  `stability.energy_residual_max` (for a dissipative scene the energy created, often 0).
+- Wall time: median over seeds and repeats of the sum of the stage wall times (pour, perturb,
+  piston, analysis); "piston" is that stage alone. particle-steps/s = grains x piston steps /
+  piston wall time. CPU-s/(1000 p mm) = piston wall time x MPI processes / thousand grains / mm of
+  piston travel (travel = piston steps x time step x piston speed). CPU share:
+  CPU time of the LIGGGHTS processes over their wall time x processes; below 1 the cores were
+  shared with other work and every wall time above is inflated by about its inverse.
+- `*`: the base scene's value. **P**: on the Pareto front of that error against wall time over all knobs (frontier.png).
+- Wave speed Us and the behind-front stress: {US_NOTE} (no dynamic scene is measured here).
+
+{recommendation_text(rec).replace(chr(10) + '  ', chr(10) + '- ')}
+"""
+    if failures:
+        text += "\nFailed runs:\n" + "\n".join(failures) + "\n"
+    path.write_text(text)
+
+
+def plot_frontier(rows: list[dict], path: Path) -> None:
+    """Each error against median wall time, every knob on the same axes, Pareto points ringed."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    knobs = list(dict.fromkeys(r["knob"] for r in rows))
+    markers = dict(zip(knobs, "osD^v<>ph*"))
+    colours = dict(zip(knobs, plt.rcParams["axes.prop_cycle"].by_key()["color"]))
+    fig, axes = plt.subplots(1, len(ERRORS), figsize=(5.2 * len(ERRORS), 4.6))
+    for ax, (stem, (label, _)) in zip(axes, ERRORS.items()):
+        pts = [(r["wall_total_median_s"], r[stem], r) for r in rows
+               if math.isfinite(r["wall_total_median_s"]) and math.isfinite(r[stem])]
+        positive = [e for _, e, _ in pts if e > 0]
+        floor = min(positive) / 3 if positive else 1e-6
+        for k in knobs:
+            xs = [c for c, e, r in pts if r["knob"] == k]
+            ys = [max(e, floor) for c, e, r in pts if r["knob"] == k]
+            if xs:
+                ax.scatter(xs, ys, marker=markers[k], color=colours[k], label=k, zorder=3)
+        front = sorted((c, max(e, floor)) for c, e, r in pts if r.get("pareto_" + stem))
+        if front:
+            ax.scatter(*zip(*front), s=170, facecolors="none", edgecolors="k", linewidths=1.3, zorder=4,
+                       label="Pareto-optimal")
+            ax.step(*zip(*front), where="post", color="k", lw=0.8, alpha=0.6, zorder=2)
+        if any(e <= 0 for _, e, _ in pts):
+            ax.axhline(floor, color="0.6", ls=":", lw=1)
+            ax.annotate("error 0 drawn here", (0.02, floor), xycoords=("axes fraction", "data"),
+                        va="bottom", fontsize=8, color="0.4")
+        if not pts:
+            ax.text(0.5, 0.5, "not measured in this study", ha="center", transform=ax.transAxes)
+        else:
+            ax.set_xscale("log")
+            ax.set_yscale("log")
+            if not positive:
+                ax.set_ylim(floor / 10, floor * 10)
+            xs = [c for c, _, _ in pts]
+            if min(xs) == max(xs):
+                ax.set_xlim(min(xs) / 1.5, max(xs) * 1.5)
+        ax.set_xlabel("wall time per run, median (s)")
+        ax.set_ylabel(f"|relative error|" if stem != "err_energy" else "energy residual")
+        ax.set_title(label, fontsize=10)
+        ax.grid(True, which="both", alpha=0.3)
+    for ax in axes:
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=8, loc="best")
+            break
+    fig.suptitle("accuracy-cost frontier (each knob swept on its own)", fontsize=11)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+# ------------------------------------------------------------------------------------------
+# The study
+# ------------------------------------------------------------------------------------------
+def plan_study(scene_path: str | Path, knob_values: dict[str, list[float]] | None, seeds: int):
+    """(base scene, points) of a sweep, every scene validated; raises before anything runs."""
+    from .scene import load
+
+    base = load(scene_path)
+    if knob_values is None:
+        knob_values = {k: v.defaults(base) for k, v in KNOBS.items()}
+    for name in knob_values:
+        if name not in KNOBS:
+            raise StudyInputError(f"--knob {name}: unknown; allowed: {', '.join(KNOBS)}, all")
+    return base, build_points(tomllib.loads(base.text), base, knob_values, seeds)
+
+
+def run_accuracy_study(scene_path: str | Path, knob_values: dict[str, list[float]] | None = None, *,
+                       seeds: int = 2, repeats: int = 1, out: str | Path = "results/study",
+                       keep_runs: bool = False, command: str = "", echo=None) -> dict:
+    """Run the sweep and write the outputs; returns {"rows", "recommendation", "out"}.
+
+    ``knob_values`` maps knob names to values (None: every knob at its default values). Raises
+    :class:`StudyInputError` or :class:`tubedem.scene.SceneError` before running anything.
+    """
+    import time
+
+    base, points = plan_study(scene_path, knob_values, seeds)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    runner = Runner(out, keep_runs=keep_runs, echo=echo)
+    t0 = time.perf_counter()
+    results: dict = {}
+    flat = []
+    for p in points:
+        results[(p.knob, p.value)] = {}
+        for seed in p.seeds:
+            recs = [runner.run(p.scenes[seed], seed, k, f"{p.knob} = {p.value:g}") for k in range(repeats)]
+            results[(p.knob, p.value)][seed] = recs
+            flat += [(p.knob, p.value, r) for r in recs]
+    rows = aggregate(points, results, base)
+    for stem in ERRORS:
+        for r, on in zip(rows, pareto_front([r["wall_total_median_s"] for r in rows], [r[stem] for r in rows])):
+            r["pareto_" + stem] = on
+    rec = recommend(rows)
+    seed_list = sorted({s for p in points for s in p.seeds})
+    meta = {"scene": base["scene.name"], "scene_file": str(scene_path), "command": command or "(library call)",
+            "seeds": seeds, "seed_list": seed_list, "repeats": repeats,
+            "n_runs": len(runner.records), "study_wall_s": time.perf_counter() - t0}
+    write_csv(rows, out / "study.csv")
+    write_runs_csv(flat, out / "study_runs.csv")
+    write_markdown(rows, rec, meta, out / "study.md")
+    plot_frontier(rows, out / "frontier.png")
+    (out / "recommendation.json").write_text(json.dumps(
+        {"scene": meta["scene"], "scene_file": meta["scene_file"], "command": meta["command"], **rec},
+        indent=2, default=lambda x: None) + "\n")
+    return {"rows": rows, "recommendation": rec, "out": out, "meta": meta}
+
+
+# ------------------------------------------------------------------------------------------
+# Command line
+# ------------------------------------------------------------------------------------------
+class _OneLineParser(argparse.ArgumentParser):
+    def error(self, message):
+        sys.stderr.write(f"{self.prog}: error: {message}\n")
+        sys.exit(EXIT_BAD_INPUT)
+
+
+def add_study_parser(subparsers) -> argparse.ArgumentParser:
+    """Add ``study accuracy`` to an argparse ``subparsers`` object."""
+    study = subparsers.add_parser("study", help="accuracy-cost studies: sweep a numerical knob, time and score each run")
+    study.error = types.MethodType(_OneLineParser.error, study)
+    sub = study.add_subparsers(dest="study_command", metavar="SUBCOMMAND", parser_class=_OneLineParser)
+    sub.required = True
+    a = sub.add_parser("accuracy", help="sweep one knob (or all) around a scene: errors against wall time",
+                       description=__doc__.split("\n\n")[0].replace("\n", " "))
+    a.add_argument("scene", help="base scene TOML, e.g. inputs/scenes/default.toml")
+    a.add_argument("--knob", default="dt_fraction",
+                   help="knob to sweep (default dt_fraction), or all: "
+                        + "; ".join(f"{k.name}: {k.doc}" for k in KNOBS.values()))
+    a.add_argument("--values", help="comma-separated knob values (default: the knob's defaults; not with --knob all)")
+    a.add_argument("--repeats", default="1", help="runs per seed, for the median wall time, 1..20 (default 1)")
+    a.add_argument("--seeds", default="2", help="packing seeds per point, 1..20 (default 2)")
+    a.add_argument("--out", help="output directory (default results/study/<scene name>)")
+    a.add_argument("--keep-runs", action="store_true", help="keep the dumps and packings of every run")
+    study.set_defaults(func=run_study)
+    return study
+
+
+def _int_option(name: str, text: str, lo: int, hi: int) -> int:
+    try:
+        v = int(text)
+    except (TypeError, ValueError):
+        raise StudyInputError(f"{name} {text!r}: must be an integer from {lo} to {hi}") from None
+    if not lo <= v <= hi:
+        raise StudyInputError(f"{name} {v}: must be an integer from {lo} to {hi}")
+    return v
+
+
+def run_study(args) -> int:
+    """Run a parsed ``study`` command: 0 on success, 2 on bad input (one line on stderr)."""
+    from .engine import liggghts_executable
+    from .scene import SceneError, load
+
+    try:
+        if getattr(args, "study_command", None) != "accuracy":
+            raise StudyInputError(f"SUBCOMMAND {getattr(args, 'study_command', None)}: allowed: accuracy")
+        repeats = _int_option("--repeats", args.repeats, 1, 20)
+        seeds = _int_option("--seeds", args.seeds, 1, 20)
+        base = load(args.scene)
+        if args.knob == "all":
+            if args.values is not None:
+                raise StudyInputError("--values: not allowed with --knob all (each knob takes its default values)")
+            knob_values = None
+        elif args.knob in KNOBS:
+            knob = KNOBS[args.knob]
+            knob_values = {args.knob: parse_values(knob, args.values) if args.values is not None
+                           else knob.defaults(base)}
+            if len(knob_values[args.knob]) < 2:
+                raise StudyInputError(f"--values {args.values}: a sweep needs at least two distinct values")
+        else:
+            raise StudyInputError(f"--knob {args.knob}: unknown; allowed: {', '.join(KNOBS)}, all")
+        plan_study(args.scene, knob_values, seeds)       # every scene of the sweep, before anything runs
+        if not liggghts_executable():
+            raise StudyInputError("liggghts is not on PATH: run `make setup` (installs the Debian package liggghts)")
+        out = args.out or f"results/study/{base['scene.name']}"
+        command = "tubedem study accuracy " + " ".join(
+            [str(args.scene), f"--knob {args.knob}"] + ([f"--values {args.values}"] if args.values else [])
+            + [f"--repeats {repeats}", f"--seeds {seeds}", f"--out {out}"])
+        res = run_accuracy_study(args.scene, knob_values, seeds=seeds, repeats=repeats, out=out,
+                                 keep_runs=args.keep_runs, command=command)
+    except (StudyInputError, SceneError) as exc:
+        sys.stderr.write(f"tubedem study: {exc}\n")
+        return EXIT_BAD_INPUT
+    print(recommendation_text(res["recommendation"]))
+    print(f"wrote {', '.join(str(res['out'] / f) for f in ('study.csv', 'study.md', 'frontier.png', 'recommendation.json'))}")
+    return 0
+
+
+def main(argv=None) -> int:
+    """Stand-alone entry: ``python -m tubedem.study study accuracy SCENE ...``."""
+    parser = _OneLineParser(prog="tubedem")
+    add_study_parser(parser.add_subparsers(dest="command", required=True))
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    return args.func(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,218 @@
+"""The accuracy-cost study: knobs through the scene schema, errors and their seed spread, the Pareto
+front, the recommendation, bad input, and one smoke sweep of the time step on a tiny elastic bed."""
+from __future__ import annotations
+
+import csv
+import math
+import tomllib
+
+import pytest
+
+from conftest import SMALL_SCENE
+from tubedem import study
+from tubedem.scene import from_dict
+from tubedem.study import (KNOBS, Point, RunRecord, StudyInputError, aggregate, build_points, error_stats,
+                           pareto_front, recommend, toml_text)
+
+NAN = float("nan")
+
+
+@pytest.fixture()
+def small_file(tmp_path):
+    p = tmp_path / "small.toml"
+    p.write_text(SMALL_SCENE)
+    return p
+
+
+def _base():
+    raw = tomllib.loads(SMALL_SCENE)
+    return raw, from_dict(raw, text=SMALL_SCENE)
+
+
+# --- knobs go through the scene dictionary and from_dict -----------------------------------------
+def test_toml_text_round_trips():
+    raw, _ = _base()
+    assert tomllib.loads(toml_text(raw)) == raw
+
+
+@pytest.mark.parametrize("knob, value, key, expected", [
+    ("dt_fraction", 0.05, "numerics.dt_fraction_rayleigh", 0.05),
+    ("stiffness", 0.5, "material.youngs_modulus_pa", 3.15e9),
+    ("section", 8.0, "tube.diameter_m", 0.008),
+    ("bed_length", 30.0, "bed.length_m", 0.030),
+    ("frames", 10, "output.frames", 10),
+    ("slices", 2.0, "output.slice_width_m", 0.002),
+    ("seed", 15499999, "scene.seed", 15499999),
+])
+def test_knob_sets_its_scene_key(knob, value, key, expected):
+    raw, base = _base()
+    (p,) = build_points(raw, base, {knob: [value]}, n_seeds=1)
+    assert p.scenes[p.seeds[0]][key] == pytest.approx(expected)
+
+
+def test_bed_length_scales_the_stroke_and_seeds_are_distinct():
+    raw, base = _base()
+    (p,) = build_points(raw, base, {"bed_length": [40.0]}, n_seeds=3)
+    scenes = [p.scenes[s] for s in p.seeds]
+    assert scenes[0]["piston.stroke_m"] == pytest.approx(2 * base["piston.stroke_m"])
+    assert len({s["scene.seed"] for s in scenes}) == 3
+    assert study.scene_key(base) == study.scene_key(
+        from_dict(dict(raw, output=dict(raw["output"], slice_width_m=0.001))))   # 0 means one diameter
+
+
+def test_section_of_a_rectangular_tube_keeps_its_aspect_ratio():
+    raw, _ = _base()
+    raw["tube"] = {"section": "rectangle", "width_x_m": 0.006, "width_y_m": 0.004}
+    base = from_dict(raw)
+    (p,) = build_points(raw, base, {"section": [9.0]}, n_seeds=1)
+    sc = p.scenes[p.seeds[0]]
+    assert (sc["tube.width_x_m"], sc["tube.width_y_m"]) == pytest.approx((0.009, 0.006))
+
+
+def test_stiffness_below_the_liggghts_floor_is_refused():
+    raw, base = _base()
+    with pytest.raises(StudyInputError, match=r"--values 0.0001 for --knob stiffness.*floor 5e\+06 Pa"):
+        build_points(raw, base, {"stiffness": [1e-4]}, n_seeds=1)
+
+
+def test_value_the_scene_refuses_names_the_option():
+    raw, base = _base()
+    with pytest.raises(StudyInputError, match=r"--values 1.5 for --knob section is refused by the scene: "
+                                              r"scene key tube.diameter_m = 0.0015: must be at least two"):
+        build_points(raw, base, {"section": [1.5]}, n_seeds=1)
+
+
+# --- errors, spread, Pareto front, recommendation ------------------------------------------------
+def test_error_stats_flags_an_error_below_the_spread():
+    err, worst, spread, below = error_stats([0.02, -0.03])
+    assert err == pytest.approx(0.025) and worst == pytest.approx(0.03)
+    assert spread == pytest.approx(math.sqrt(0.5) * 0.05) and below
+    assert error_stats([0.10, 0.11])[3] is False
+    assert math.isnan(error_stats([0.1])[2]) and error_stats([0.1])[3] is False
+
+
+def test_pareto_front():
+    costs = [1.0, 2.0, 3.0, 2.0, 5.0, NAN, 1.0]
+    errs = [0.5, 0.1, 0.2, 0.1, 0.01, 0.0, 0.6]
+    assert pareto_front(costs, errs) == [True, True, False, True, True, False, False]
+
+
+def _metrics(l_fit, rel_err, energy=0.0, wall=10.0, stable=True):
+    return {"n_particles": 1000, "processes": 1, "steps_piston": 1000, "timestep_s": 1e-6,
+            "piston_travel_m": 1e-3, "wall_total_s": wall, "wall_piston_s": wall / 2,
+            "particle_steps_per_s": 1000 * 1000 / (wall / 2), "cpu_s_per_kparticle_mm": wall / 2, "cpu_share": 1.0,
+            "friction_length_fit_m": l_fit, "friction_length_theory_m": l_fit / (1 + rel_err),
+            "friction_length_rel_error": rel_err, "energy_residual_max": energy, "stable": stable}
+
+
+def test_aggregate_pairs_seeds_against_the_most_refined_value():
+    _, base = _base()
+    seeds = [1, 2]
+    l = {0.1: {1: 0.0100, 2: 0.0120}, 0.2: {1: 0.0102, 2: 0.0123}, 0.3: {1: 0.0110, 2: 0.0126}}
+    points = [Point("dt_fraction", v, seeds) for v in l]
+    results = {("dt_fraction", v): {s: [RunRecord("k", s, 0, "", True, metrics=_metrics(l[v][s], 0.01 * v * s,
+                                                                                           wall=20 - 30 * v))]
+                                    for s in seeds} for v in l}
+    rows = aggregate(points, results, base)
+    fin = {r["value"]: r for r in rows}
+    assert fin[0.1]["most_refined"] and fin[0.1]["err_finest"] == 0
+    assert fin[0.2]["err_finest"] == pytest.approx((0.02 + 0.025) / 2)
+    assert fin[0.3]["err_finest_max"] == pytest.approx(0.10)
+    assert fin[0.3]["err_finest_spread"] == pytest.approx(abs(0.10 - 0.05) / math.sqrt(2))
+    assert fin[0.2]["wall_total_median_s"] == pytest.approx(14.0)
+    assert not any(r["base_value"] for r in rows)     # SMALL_SCENE runs at 0.15
+
+
+def _row(knob, value, err, cost, stable=True, spread=0.001, refined=False):
+    row = {"knob": knob, "value": value, "setting": KNOBS[knob].setting, "stable": stable, "most_refined": refined,
+           "cpu_s_per_kparticle_mm": cost, "wall_total_median_s": 10 * cost, "wall_piston_median_s": 5 * cost,
+           "particle_steps_per_s": 1e6 / cost, "n_particles": 1000}
+    for stem in study.ERRORS:
+        row.update({stem: err, stem + "_max": err, stem + "_spread": spread, stem + "_below_spread": err < spread})
+    return row
+
+
+def test_recommendation_takes_the_cheapest_stable_point_within_each_level():
+    rows = [_row("dt_fraction", 0.05, 0.004, 9.0, refined=True),
+            _row("dt_fraction", 0.1, 0.008, 5.0),
+            _row("dt_fraction", 0.3, 0.04, 2.0),
+            _row("stiffness", 0.3, 0.02, 1.0, stable=False),     # cheap but unstable: never recommended
+            _row("frames", 10, 0.09, 1.5)]
+    rec = recommend(rows)
+    th = rec["friction_length_vs_theory"]
+    assert (th["1%"]["knob"], th["1%"]["value"], th["1%"]["cpu_s_per_kparticle_mm"]) == ("dt_fraction", 0.1, 5.0)
+    assert th["5%"]["value"] == 0.3 and th["10%"]["knob"] == "frames"
+    assert rec["friction_length_vs_finest"]["1%"]["value"] == 0.1      # the reference itself is left out
+    assert recommend([_row("dt_fraction", 0.1, 0.2, 1.0)])["friction_length_vs_theory"]["10%"] == "not reached"
+    assert set(rec["wave_speed_Us"].values()) == {study.US_NOTE}
+    assert "not reached" in study.recommendation_text(recommend([_row("seed", 1, 0.5, 1.0)]))
+
+
+def test_outputs_from_rows(tmp_path):
+    rows = [_row("dt_fraction", 0.1, 0.01, 2.0), _row("stiffness", 3.0, 0.0, 4.0)]
+    for r in rows:
+        r.update(base_value=False, runs=2, runs_failed=0, failure="")
+    for stem in study.ERRORS:
+        for r, on in zip(rows, pareto_front([r["wall_total_median_s"] for r in rows], [r[stem] for r in rows])):
+            r["pareto_" + stem] = on
+    study.write_csv(rows, tmp_path / "study.csv")
+    study.plot_frontier(rows, tmp_path / "frontier.png")
+    assert len(list(csv.DictReader(open(tmp_path / "study.csv")))) == 2
+    assert (tmp_path / "frontier.png").stat().st_size > 10_000
+    assert "0.00% ± 0.10% (< spread) **P**" in study.markdown_table(rows)
+
+
+# --- bad input: one line on stderr, exit 2, nothing written --------------------------------------
+@pytest.mark.parametrize("extra, option", [
+    (["--knob", "timestep"], "--knob timestep: unknown; allowed: dt_fraction, stiffness"),
+    (["--knob", "dt_fraction", "--values", "0.1,0.5"], "--values 0.5 for --knob dt_fraction: must be numbers > 0 and <= 0.35"),
+    (["--knob", "dt_fraction", "--values", "0.1,fast"], "--values 'fast' for --knob dt_fraction: not a number"),
+    (["--knob", "frames", "--values", "10,20.5"], "--values '20.5' for --knob frames: must be an integer"),
+    (["--knob", "stiffness", "--values", "1,1e-4"], "floor 5e+06 Pa"),
+    (["--knob", "dt_fraction", "--values", "0.1"], "at least two distinct values"),
+    (["--knob", "all", "--values", "0.1,0.2"], "--values: not allowed with --knob all"),
+    (["--repeats", "0"], "--repeats 0: must be an integer from 1 to 20"),
+    (["--seeds", "two"], "--seeds 'two': must be an integer from 1 to 20"),
+    (["--bogus"], "unrecognized arguments: --bogus"),
+])
+def test_bad_input_is_one_line_and_exit_2(small_file, tmp_path, capsys, extra, option):
+    out = tmp_path / "study"
+    rc = study.main(["study", "accuracy", str(small_file), *extra, "--out", str(out)])
+    err = capsys.readouterr().err
+    assert rc == 2
+    assert len(err.strip().splitlines()) == 1 and option in err and "Traceback" not in err
+    assert not (out / "study.csv").exists()
+
+
+def test_missing_scene_file(tmp_path, capsys):
+    assert study.main(["study", "accuracy", str(tmp_path / "nope.toml"), "--out", str(tmp_path / "o")]) == 2
+    assert "not found" in capsys.readouterr().err
+
+
+# --- the smoke sweep -----------------------------------------------------------------------------
+@pytest.mark.liggghts
+def test_timestep_sweep_on_a_tiny_elastic_bed(tmp_path, capsys):
+    """Without damping or friction the piston work must all go into kinetic and elastic energy, so
+    the energy residual is the integration error alone: it must shrink with the time step."""
+    raw = tomllib.loads(SMALL_SCENE)
+    raw["friction"] = {"particle": 0.0, "tube_wall": 0.0}
+    raw["material"]["restitution"] = 1.0
+    raw["output"]["friction_length_fit"] = False
+    scene = tmp_path / "elastic.toml"
+    scene.write_text(toml_text(raw))
+    out = tmp_path / "study"
+    rc = study.main(["study", "accuracy", str(scene), "--knob", "dt_fraction", "--values", "0.1,0.2,0.3",
+                     "--seeds", "2", "--out", str(out)])
+    printed = capsys.readouterr().out
+    assert rc == 0
+    for name in ("study.csv", "study.md", "frontier.png", "recommendation.json", "study_runs.csv"):
+        assert (out / name).stat().st_size > 0
+    rows = list(csv.DictReader(open(out / "study.csv")))
+    assert [float(r["value"]) for r in rows] == [0.1, 0.2, 0.3]
+    assert all(r["runs_failed"] == "0" and r["stable"] == "True" for r in rows)
+    assert all(float(r["particle_steps_per_s"]) > 0 and float(r["cpu_s_per_kparticle_mm"]) > 0 for r in rows)
+    energy = [float(r["err_energy"]) for r in rows]
+    assert 0 < energy[0] < energy[1] < energy[2]
+    assert energy[2] > 2 * energy[0]         # a consistent integrator, not noise
+    assert "| dt_fraction | 0.1 |" in (out / "study.md").read_text()
+    assert "wave speed Us, 1%: needs the dynamic-waves issue" in printed
