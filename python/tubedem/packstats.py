@@ -18,11 +18,12 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+from .atomic import write_text_atomic
 from scipy.spatial import cKDTree
 
 from .geometry import CircularSection, RectangularSection
@@ -448,21 +449,7 @@ def _jsonable(o):
 
 def write_packing_json(stats: dict, path: str | os.PathLike) -> Path:
     """Write ``stats`` (from :func:`packing_stats`) as JSON (NaN as null), atomically."""
-    path = Path(path)
-    text = json.dumps(_jsonable(stats), indent=1) + "\n"
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
-    return path
+    return write_text_atomic(path, json.dumps(_jsonable(stats), indent=1) + "\n")
 
 
 def plot_packing(stats: dict, path_png: str | os.PathLike) -> Path:

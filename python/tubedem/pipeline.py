@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
+from .atomic import write_text_atomic
 from .compare import fit_friction_length
 from .dumps import iter_dumps, read_dump
 from .effects import active_effects
@@ -347,9 +348,7 @@ class Run:
         self.summary = self._summary(extra, res, on)
         from .report import make_report
         make_report(self.out, self.summary)
-        tmp = self.out / ".summary.json.tmp"
-        tmp.write_text(json.dumps(self.summary, indent=2) + "\n")
-        os.replace(tmp, self.out / "summary.json")
+        write_text_atomic(self.out / "summary.json", json.dumps(self.summary, indent=2) + "\n")
 
     def _fit(self, res, edges, z_p):
         s = self.scene

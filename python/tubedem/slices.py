@@ -15,11 +15,12 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
+
+from .atomic import write_text_atomic
 
 from .dumps import Frame, iter_dumps
 
@@ -348,20 +349,6 @@ def write_profiles_csv(results: SliceResults, path: str | os.PathLike,
         raise ValueError(f"profile columns {unknown} unknown; allowed: {', '.join(CSV_COLUMNS)}")
     columns = [c for c in CSV_COLUMNS if c in columns]
     rows = results.to_rows(time_per_step_s, columns)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")
-    try:
-        with os.fdopen(fd, "w", newline="") as fh:
-            fh.write(",".join(columns) + "\n")
-            # repr gives the shortest round-tripping float text ('nan' for NaN).
-            fh.writelines(",".join(map(repr, row)) + "\n" for row in rows)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.chmod(tmp, 0o644)  # mkstemp creates 0600
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
-    return path
+    # repr gives the shortest round-tripping float text ('nan' for NaN).
+    text = ",".join(columns) + "\n" + "".join(",".join(map(repr, row)) + "\n" for row in rows)
+    return write_text_atomic(path, text)
