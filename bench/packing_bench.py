@@ -54,7 +54,8 @@ def declared_variables(script: Path) -> set[str]:
     return set(re.findall(r"^\s*variable\s+(\w+)\s+index\b", script.read_text(), flags=re.M))
 
 
-def pour_values(section: CircularSection, n: int, d: float, phi0: float, out_dir: Path, seed: int) -> dict:
+def pour_values(section: CircularSection, n: int, d: float, phi0: float, out_dir: Path, seed: int,
+                max_time_s: float = POUR["max_time_s"]) -> dict:
     r_pour = pour_radius_m(0.5 * d, phi0)
     r_fill = section.radius_m - 1.02 * r_pour
     fill_h = n * float(sphere_volume(r_pour)) / (math.pi * r_fill**2 * FILL_VOLUME_FRACTION)
@@ -63,24 +64,25 @@ def pour_values(section: CircularSection, n: int, d: float, phi0: float, out_dir
     chunk = max(100, int(round(0.005 / dt)))
     a = next_prime(seed)
     b = next_prime(a + 1)
-    return {"out_dir": str(out_dir), "tube_radius": section.radius_m, "box_height": fill_lo + fill_h + 3.0 * r_pour,
+    return {"out_dir": str(out_dir), "tube_radius": section.radius_m, "box_half": 1.05 * section.radius_m,
+            "box_height": fill_lo + fill_h + 3.0 * r_pour,
             "fill_z_lo": fill_lo, "fill_z_hi": fill_lo + fill_h, "n_particles": n, "radius": r_pour,
             "density": POUR["density"], "youngs_modulus": POUR["youngs_modulus"], "poisson": POUR["poisson"],
             "restitution": POUR["restitution"], "friction": 0.0, "mu_particle": 0.0, "mu_wall": 0.0,
             "mu_plate": 0.0, "mu_piston": 0.0, "dt": dt, "gravity": POUR["gravity"], "v_insert": POUR["v_insert"],
-            "chunk_steps": chunk, "max_chunks": int(math.ceil(POUR["max_time_s"] / (chunk * dt))),
+            "chunk_steps": chunk, "max_chunks": int(math.ceil(max_time_s / (chunk * dt))),
             "v_rest": POUR["v_rest"], "seed": a, "seed_template": b, "seed_distribution": next_prime(b + 1),
             "thermo_every": max(1, chunk // 4), "skin": 0.4 * r_pour}
 
 
-def run_liggghts(section, n, d, phi0, np_procs, seed, keep: Path | None) -> dict:
+def run_liggghts(section, n, d, phi0, np_procs, seed, keep: Path | None, max_time_s: float) -> dict:
     exe = shutil.which(os.environ.get("TUBEDEM_LIGGGHTS", "liggghts"))
     if exe is None:
         raise SystemExit("liggghts is not on PATH (make setup installs it); use --skip-liggghts")
     work = Path(tempfile.mkdtemp(prefix="tubedem_bench_pour_")) if keep is None else keep
     work.mkdir(parents=True, exist_ok=True)
     script = ROOT / "inputs" / "in.pour"
-    values = pour_values(section, n, d, phi0, work, seed)
+    values = pour_values(section, n, d, phi0, work, seed, max_time_s)
     declared = declared_variables(script)
     passed = {k: v for k, v in values.items() if k in declared}
     cmd = ([shutil.which("mpirun") or "mpirun", "--allow-run-as-root", "-np", str(np_procs)] if np_procs > 1 else [])
@@ -109,6 +111,7 @@ def run_liggghts(section, n, d, phi0, np_procs, seed, keep: Path | None) -> dict
             "pour_cpu_s": cpu_pour, "total_cpu_s": cpu_pour + c_shrink,
             "processes": np_procs, "steps": int(m.group(1)) if m else None,
             "rest_speed_m_s": float(m.group(2)) if m else None, "dt_s": values["dt"],
+            "at_rest": bool(m) and float(m.group(2)) < POUR["v_rest"], "max_time_s": max_time_s,
             "simulated_time_s": int(m.group(1)) * values["dt"] if m else None,
             "poured_solid_fraction": sh.poured_solid_fraction, "shrink_factor": sh.factor,
             "diameter_after_shrink_m": float(2.0 * np.mean(sh.radius)),
@@ -155,6 +158,8 @@ def main(argv=None) -> int:
     ap.add_argument("--phi0", type=float, default=0.55)
     ap.add_argument("--seed", type=int, default=32452867)
     ap.add_argument("--np", type=int, default=2, dest="np_procs", help="MPI processes of the LIGGGHTS pour")
+    ap.add_argument("--pour-max-time", type=float, default=POUR["max_time_s"],
+                    help="simulated time after which the LIGGGHTS pour stops even if not at rest (s)")
     ap.add_argument("--skip-liggghts", action="store_true")
     ap.add_argument("--skip-relax", action="store_true")
     ap.add_argument("--relax-n", type=int, default=20_000)
@@ -173,13 +178,14 @@ def main(argv=None) -> int:
           f"{dep['deposited_solid_fraction']:.4f}, size scale {dep['size_scale']:.4f}, "
           f"max overlap {dep['max_overlap_over_radius']:.1e} r", flush=True)
     if not a.skip_liggghts:
-        lg = run_liggghts(section, a.n, d, a.phi0, a.np_procs, a.seed, a.keep)
+        lg = run_liggghts(section, a.n, d, a.phi0, a.np_procs, a.seed, a.keep, a.pour_max_time)
         out["liggghts"] = lg
         out["ratio_liggghts_over_deposition"] = lg["total_time_s"] / dep["total_time_s"]
         out["cpu_ratio_liggghts_over_deposition"] = lg["total_cpu_s"] / dep["total_cpu_s"]
         print(f"LIGGGHTS pour ({a.np_procs} processes) + shrink: {lg['total_time_s']:.1f} s ({lg['total_cpu_s']:.1f} s CPU) "
               f"({lg['steps']} steps, {lg['simulated_time_s']:.3f} s simulated); poured phi "
-              f"{lg['poured_solid_fraction']:.4f}", flush=True)
+              f"{lg['poured_solid_fraction']:.4f}; " + ("at rest" if lg["at_rest"] else
+              f"NOT at rest after {lg['max_time_s']:g} s (rms speed {lg['rest_speed_m_s']:.3g} m/s)"), flush=True)
         print(f"ratio LIGGGHTS / deposition: {out['ratio_liggghts_over_deposition']:.1f} in wall time, "
               f"{out['cpu_ratio_liggghts_over_deposition']:.1f} in CPU time", flush=True)
     if not a.skip_relax:
