@@ -10,8 +10,11 @@ prints both times and their ratio, then (unless --skip-relax) times the overlap 
 20,000 log-normal (sigma = 0.3) spheres and reports the largest overlap left. --json writes
 the numbers. Usage (from the repository root):
 
-    .venv/bin/python bench/packing_bench.py --n 100000 --np 2 --json bench/packing_bench.json
-    .venv/bin/python bench/packing_bench.py --n 5000 --skip-relax     # a quick check
+    .venv/bin/python bench/packing_bench.py --n 20000 --phi0 0.50 --np 2 --json /tmp/bench.json
+    .venv/bin/python bench/packing_bench.py --n 5000 --phi0 0.45 --skip-relax     # a quick check
+
+At 100,000 grains the pour does not come to rest within hours (see bench/RESULTS.md); bound it
+with --pour-max-time (simulated seconds), and the result says whether it was at rest.
 """
 from __future__ import annotations
 
