@@ -110,8 +110,8 @@ def test_aggregate_pairs_seeds_against_the_most_refined_value():
     seeds = [1, 2]
     l = {0.1: {1: 0.0100, 2: 0.0120}, 0.2: {1: 0.0102, 2: 0.0123}, 0.3: {1: 0.0110, 2: 0.0126}}
     points = [Point("dt_fraction", v, seeds) for v in l]
-    results = {("dt_fraction", v): {s: [RunRecord("k", s, 0, "", True, metrics=_metrics(l[v][s], 0.01 * v * s,
-                                                                                           wall=20 - 30 * v))]
+    results = {("dt_fraction", v): {s: [RunRecord(f"{v}-{s}", s, 0, "", True, sim_key=f"{v}-{s}",
+                                                  metrics=_metrics(l[v][s], 0.01 * v * s, wall=20 - 30 * v))]
                                     for s in seeds} for v in l}
     rows = aggregate(points, results, base)
     fin = {r["value"]: r for r in rows}
@@ -121,6 +121,17 @@ def test_aggregate_pairs_seeds_against_the_most_refined_value():
     assert fin[0.3]["err_finest_spread"] == pytest.approx(abs(0.10 - 0.05) / math.sqrt(2))
     assert fin[0.2]["wall_total_median_s"] == pytest.approx(14.0)
     assert not any(r["base_value"] for r in rows)     # SMALL_SCENE runs at 0.15
+
+
+def test_points_that_differ_only_in_analysis_pool_their_timings():
+    _, base = _base()
+    points = [Point("slices", v, [1]) for v in (0.5, 1.0)]
+    walls = {0.5: 10.0, 1.0: 14.0}
+    results = {("slices", v): {1: [RunRecord(f"a{v}", 1, 0, "", True, sim_key="same",
+                                             metrics=_metrics(0.01, 0.01, wall=walls[v]))]} for v in walls}
+    rows = aggregate(points, results, base)
+    assert [r["wall_total_median_s"] for r in rows] == [12.0, 12.0]
+    assert rows[1]["base_value"] and rows[0]["most_refined"]
 
 
 def _row(knob, value, err, cost, stable=True, spread=0.001, refined=False):
@@ -137,6 +148,8 @@ def test_recommendation_takes_the_cheapest_stable_point_within_each_level():
             _row("dt_fraction", 0.1, 0.008, 5.0),
             _row("dt_fraction", 0.3, 0.04, 2.0),
             _row("stiffness", 0.3, 0.02, 1.0, stable=False),     # cheap but unstable: never recommended
+            _row("seed", 15485863, 0.001, 0.5),                  # a lucky seed is not a setting
+            _row("slices", 2.0, 0.009, 5.0),                     # the same cost as dt 0.1, a larger error
             _row("frames", 10, 0.09, 1.5)]
     rec = recommend(rows)
     th = rec["friction_length_vs_theory"]

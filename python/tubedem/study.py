@@ -186,11 +186,18 @@ def toml_text(d: dict) -> str:
     return "\n".join(out)
 
 
-def scene_key(scene) -> str:
-    """Identity of what a scene runs: equal keys give the same run (the slice width is resolved)."""
+ANALYSIS_KEYS = ("output.slice_width_m", "output.fit_exclude_piston_m", "output.fit_exclude_end_m",
+                 "output.fit_frames")      # read only by the analysis of a run, never by LIGGGHTS
+
+
+def scene_key(scene, simulation_only: bool = False) -> str:
+    """Identity of what a scene runs: equal keys give the same run (the slice width is resolved).
+
+    With ``simulation_only`` the analysis keys are left out: equal keys give the same LIGGGHTS runs.
+    """
     values = dict(scene.values)
     values["output.slice_width_m"] = scene.slice_width_m
-    for k in ("scene.name", "scene.description"):
+    for k in ("scene.name", "scene.description", *(ANALYSIS_KEYS if simulation_only else ())):
         values.pop(k, None)
     blob = json.dumps(values, sort_keys=True, default=repr)
     return hashlib.sha1(blob.encode()).hexdigest()[:16]
@@ -274,6 +281,9 @@ def run_metrics(summary: dict, liggghts_cpu_s: float | None = None) -> dict:
     nan = float("nan")
     ok_p = bool(w_piston and s_piston and n and travel)
     engine_wall = sum(v for k, v in wall.items() if k != "analysis" and v is not None)
+    # CPU-seconds of the piston stage: its wall time x processes, times the share of the cores the
+    # run's LIGGGHTS processes actually got (1 on an idle machine; unknown: taken as 1)
+    share = liggghts_cpu_s / (engine_wall * procs) if liggghts_cpu_s and engine_wall else 1.0
     return {
         "n_particles": n,
         "processes": procs,
@@ -283,9 +293,9 @@ def run_metrics(summary: dict, liggghts_cpu_s: float | None = None) -> dict:
         "wall_total_s": sum(v for v in wall.values() if v is not None),
         "wall_piston_s": w_piston if w_piston is not None else nan,
         "particle_steps_per_s": n * s_piston / w_piston if ok_p else nan,
-        "cpu_s_per_kparticle_mm": w_piston * procs / (n / 1e3) / (travel * 1e3) if ok_p else nan,
+        "cpu_s_per_kparticle_mm": w_piston * procs * min(share, 1.0) / (n / 1e3) / (travel * 1e3) if ok_p else nan,
         "liggghts_cpu_s": liggghts_cpu_s if liggghts_cpu_s is not None else nan,
-        "cpu_share": liggghts_cpu_s / (engine_wall * procs) if liggghts_cpu_s and engine_wall else nan,
+        "cpu_share": share if liggghts_cpu_s else nan,
         "friction_length_fit_m": summary.get("friction_length_fit_m", nan),
         "friction_length_theory_m": summary.get("friction_length_theory_m", nan),
         "friction_length_rel_error": summary.get("friction_length_rel_error", nan),
@@ -303,6 +313,7 @@ class RunRecord:
     ok: bool
     error: str = ""
     metrics: dict = field(default_factory=dict)
+    sim_key: str = ""
 
 
 class Runner:
@@ -352,8 +363,13 @@ class Runner:
             if not self.keep_runs:
                 for sub in ("dumps", "packing", "vtk"):
                     shutil.rmtree(d / sub, ignore_errors=True)
+        rec.sim_key = scene_key(scene, simulation_only=True)
         self.records[(key, repeat)] = rec
         return rec
+
+
+def _val(v) -> str:
+    return str(v) if isinstance(v, int) else f"{v:g}"
 
 
 def _pct(x) -> str:
@@ -392,6 +408,16 @@ def error_stats(signed: list[float]) -> tuple[float, float, float, bool]:
 def aggregate(points: list[Point], results: dict, base) -> list[dict]:
     """Rows of the study table. ``results[(knob, value)][seed]`` is the list of RunRecords (repeats)."""
     rows = []
+    unique = {(r.key, r.repeat): r for per_seed in results.values() for recs in per_seed.values() for r in recs}
+    same_sim: dict[str, list[dict]] = {}
+    for r in unique.values():
+        if r.ok:
+            same_sim.setdefault(r.sim_key, []).append(r.metrics)
+
+    def pooled(recs) -> list[dict]:
+        """Metrics of every run of the same LIGGGHTS simulations (points differing only in analysis)."""
+        return [m for k in dict.fromkeys(r.sim_key for r in recs if r.ok) for m in same_sim[k]]
+
     by_knob: dict[str, list[Point]] = {}
     for p in points:
         by_knob.setdefault(p.knob, []).append(p)
@@ -416,6 +442,7 @@ def aggregate(points: list[Point], results: dict, base) -> list[dict]:
         for p in pts:
             recs = [r for s in p.seeds for r in results[(p.knob, p.value)][s]]
             good = [r.metrics for r in recs if r.ok]
+            timed = pooled(recs)
             phys = {s: physics(p, s) for s in p.seeds}
             th = [m["friction_length_rel_error"] for m in phys.values() if m]
             en = [m["energy_residual_max"] for m in phys.values() if m]
@@ -438,11 +465,11 @@ def aggregate(points: list[Point], results: dict, base) -> list[dict]:
                 "processes": _median([m["processes"] for m in good]),
                 "steps_piston": _median([m["steps_piston"] for m in good]),
                 "piston_travel_mm": 1e3 * _median([m["piston_travel_m"] for m in good]),
-                "wall_total_median_s": _median([m["wall_total_s"] for m in good]),
-                "wall_piston_median_s": _median([m["wall_piston_s"] for m in good]),
-                "particle_steps_per_s": _median([m["particle_steps_per_s"] for m in good]),
-                "cpu_s_per_kparticle_mm": _median([m["cpu_s_per_kparticle_mm"] for m in good]),
-                "cpu_share": _median([m["cpu_share"] for m in good]),
+                "wall_total_median_s": _median([m["wall_total_s"] for m in timed]),
+                "wall_piston_median_s": _median([m["wall_piston_s"] for m in timed]),
+                "particle_steps_per_s": _median([m["particle_steps_per_s"] for m in timed]),
+                "cpu_s_per_kparticle_mm": _median([m["cpu_s_per_kparticle_mm"] for m in timed]),
+                "cpu_share": _median([m["cpu_share"] for m in timed]),
                 "friction_length_fit_mm": 1e3 * _median([m["friction_length_fit_m"] for m in phys.values() if m]),
                 "friction_length_theory_mm": 1e3 * _median([m["friction_length_theory_m"] for m in phys.values() if m]),
             }
@@ -480,26 +507,27 @@ def pareto_front(costs, errors) -> list[bool]:
 def recommend(rows: list[dict], levels=ACCURACY_LEVELS) -> dict:
     """For each accuracy level, the cheapest stable point whose every seed is within it.
 
-    Cost is CPU-seconds of the piston stage per thousand particles per millimetre of piston travel.
-    Against theory every point counts; against the most refined run the reference itself (zero by
-    construction) and the seed knob are left out.
+    Cost is CPU-seconds of the piston stage per thousand particles per millimetre of piston travel;
+    equal costs (points that differ only in their analysis) go to the smaller error. A seed is not
+    a setting, so the seed knob is never recommended; against the most refined run the reference
+    itself (zero by construction) is left out.
     """
     def pick(stem, level, exclude_ref):
-        cands = [r for r in rows if r["stable"] and math.isfinite(r[stem + "_max"]) and r[stem + "_max"] <= level
-                 and math.isfinite(r["cpu_s_per_kparticle_mm"])
-                 and not (exclude_ref and (r["most_refined"] or r["knob"] == "seed"))]
+        cands = [r for r in rows if r["stable"] and r["knob"] != "seed" and math.isfinite(r[stem + "_max"])
+                 and r[stem + "_max"] <= level and math.isfinite(r["cpu_s_per_kparticle_mm"])
+                 and not (exclude_ref and r["most_refined"])]
         if not cands:
             return "not reached"
-        best = min(cands, key=lambda r: (r["cpu_s_per_kparticle_mm"], r["wall_total_median_s"]))
+        best = min(cands, key=lambda r: (r["cpu_s_per_kparticle_mm"], r[stem]))
         return {"knob": best["knob"], "value": best["value"], "setting": best["setting"],
                 "cpu_s_per_kparticle_mm": best["cpu_s_per_kparticle_mm"],
                 "wall_total_median_s": best["wall_total_median_s"], "n_particles": best["n_particles"],
                 "error": best[stem], "error_max_over_seeds": best[stem + "_max"],
                 "seed_spread": best[stem + "_spread"], "error_below_seed_spread": best[stem + "_below_spread"]}
 
-    out = {"criterion": "every seed's |relative error| <= level, run stable; cheapest by "
-                        "cpu_s_per_kparticle_mm (piston stage: wall time x MPI processes / thousand "
-                        "particles / mm of piston travel)",
+    out = {"criterion": "every seed's |relative error| <= level, every run stable; cheapest by "
+                        "cpu_s_per_kparticle_mm (piston stage: wall time x MPI processes x CPU share / "
+                        "thousand particles / mm of piston travel)",
            "friction_length_vs_theory": {}, "friction_length_vs_finest": {},
            "wave_speed_Us": {f"{round(100 * lv)}%": US_NOTE for lv in levels}}
     for lv in levels:
@@ -518,7 +546,7 @@ def recommendation_text(rec: dict) -> str:
             if isinstance(r, str):
                 lines.append(f"  {title}, {tag}: {r}")
             else:
-                lines.append(f"  {title}, {tag}: {r['knob']} = {r['value']:g} ({r['setting']}), "
+                lines.append(f"  {title}, {tag}: {r['knob']} = {_val(r['value'])} ({r['setting']}), "
                              f"{r['cpu_s_per_kparticle_mm']:.3g} CPU-s/(1000 particles mm), "
                              f"error {100 * r['error']:.2f}% (worst seed {100 * r['error_max_over_seeds']:.2f}%, "
                              f"seed spread {_fmt_pct(r['seed_spread'])}), run {r['wall_total_median_s']:.0f} s")
@@ -582,7 +610,7 @@ def markdown_table(rows: list[dict]) -> str:
     out = [head, "|" + "---|" * (head.count("|") - 1)]
     for r in rows:
         mark = lambda stem: " **P**" if r.get("pareto_" + stem) else ""
-        out.append(f"| {r['knob']} | {r['value']:g}{'*' if r['base_value'] else ''} | {_fmt(r['n_particles'], '.0f')} | "
+        out.append(f"| {r['knob']} | {_val(r['value'])}{'*' if r['base_value'] else ''} | {_fmt(r['n_particles'], '.0f')} | "
                    f"{_fmt(r['wall_total_median_s'], '.1f')} | {_fmt(r['wall_piston_median_s'], '.1f')} | "
                    f"{_fmt(r['particle_steps_per_s'], '.3g')} | {_fmt(r['cpu_s_per_kparticle_mm'], '.3g')} | "
                    f"{_fmt(r.get('cpu_share', float('nan')), '.2f')} | "
@@ -593,7 +621,7 @@ def markdown_table(rows: list[dict]) -> str:
 
 
 def write_markdown(rows, rec, meta: dict, path: Path) -> None:
-    failures = [f"- {r['knob']} = {r['value']:g}: {r['failure']}" for r in rows if r["failure"]]
+    failures = [f"- {r['knob']} = {_val(r['value'])}: {r['failure']}" for r in rows if r["failure"]]
     text = f"""# Accuracy-cost study of `{meta['scene']}`
 
 Command: `{meta['command']}`
@@ -615,11 +643,13 @@ Knobs: {'; '.join(f"`{k}`: {KNOBS[k].doc} ({KNOBS[k].setting})" for k in dict.fr
   widest tube, longest bed, most frames, narrowest slices), seed by seed. Energy residual:
   `stability.energy_residual_max` (for a dissipative scene the energy created, often 0).
 - Wall time: median over seeds and repeats of the sum of the stage wall times (pour, perturb,
-  piston, analysis); "piston" is that stage alone. particle-steps/s = grains x piston steps /
-  piston wall time. CPU-s/(1000 p mm) = piston wall time x MPI processes / thousand grains / mm of
-  piston travel (travel = piston steps x time step x piston speed). CPU share:
-  CPU time of the LIGGGHTS processes over their wall time x processes; below 1 the cores were
-  shared with other work and every wall time above is inflated by about its inverse.
+  piston, analysis); "piston" is that stage alone. Points whose LIGGGHTS runs are identical (they
+  differ only in analysis keys, e.g. `slices`) pool their timings. particle-steps/s = grains x
+  piston steps / piston wall time. CPU share = CPU time of the run's LIGGGHTS processes / (their
+  wall time x processes): 1 on an idle machine, below 1 when other work shared the cores, which
+  inflates every wall time by about its inverse. CPU-s/(1000 p mm) = piston wall time x MPI
+  processes x CPU share / thousand grains / mm of piston travel (travel = piston steps x time
+  step x piston speed).
 - `*`: the base scene's value. **P**: on the Pareto front of that error against wall time over all knobs (frontier.png).
 - Wave speed Us and the behind-front stress: {US_NOTE} (no dynamic scene is measured here).
 
@@ -719,7 +749,7 @@ def run_accuracy_study(scene_path: str | Path, knob_values: dict[str, list[float
     for p in points:
         results[(p.knob, p.value)] = {}
         for seed in p.seeds:
-            recs = [runner.run(p.scenes[seed], seed, k, f"{p.knob} = {p.value:g}") for k in range(repeats)]
+            recs = [runner.run(p.scenes[seed], seed, k, f"{p.knob} = {_val(p.value)}") for k in range(repeats)]
             results[(p.knob, p.value)][seed] = recs
             flat += [(p.knob, p.value, r) for r in recs]
     rows = aggregate(points, results, base)
