@@ -102,7 +102,7 @@ def _metrics(l_fit, rel_err, energy=0.0, wall=10.0, stable=True):
             "piston_travel_m": 1e-3, "wall_total_s": wall, "wall_piston_s": wall / 2,
             "particle_steps_per_s": 1000 * 1000 / (wall / 2), "cpu_s_per_kparticle_mm": wall / 2, "cpu_share": 1.0,
             "friction_length_fit_m": l_fit, "friction_length_theory_m": l_fit / (1 + rel_err),
-            "friction_length_rel_error": rel_err, "energy_residual_max": energy, "stable": stable}
+            "friction_length_rel_error": rel_err, "delta_m": 0.0015, "energy_residual_max": energy, "stable": stable}
 
 
 def test_aggregate_pairs_seeds_against_the_most_refined_value():
@@ -165,9 +165,7 @@ def test_outputs_from_rows(tmp_path):
     rows = [_row("dt_fraction", 0.1, 0.01, 2.0), _row("stiffness", 3.0, 0.0, 4.0)]
     for r in rows:
         r.update(base_value=False, runs=2, runs_failed=0, failure="")
-    for stem in study.ERRORS:
-        for r, on in zip(rows, pareto_front([r["wall_total_median_s"] for r in rows], [r[stem] for r in rows])):
-            r["pareto_" + stem] = on
+    study.mark_pareto(rows)
     study.write_csv(rows, tmp_path / "study.csv")
     study.plot_frontier(rows, tmp_path / "frontier.png")
     assert len(list(csv.DictReader(open(tmp_path / "study.csv")))) == 2

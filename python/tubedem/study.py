@@ -37,7 +37,7 @@ LIGGGHTS_MODULUS_FLOOR_PA = 5e6
 US_NOTE = "needs the dynamic-waves issue"
 ERRORS = {   # column stem -> (label, what it is measured against)
     "err_theory": ("friction length vs delta/(mu_w K)", "theory"),
-    "err_finest": ("friction length vs most refined run", "the most refined value of the knob, same seed"),
+    "err_finest": ("friction length / delta vs most refined run", "the most refined value of the knob, same seed"),
     "err_energy": ("energy-budget residual", "stability.energy_residual_max"),
 }
 
@@ -131,18 +131,18 @@ KNOBS: dict[str, Knob] = {k.name: k for k in (
          _dt_ref,
          lambda d, b, v: _set(d, "numerics.dt_fraction_rayleigh", float(v)),
          lambda b: (0.0, True, 2.0 if b["numerics.allow_unsafe_timestep"] else 0.35),
-         lambda b: _with_reference([0.05, 0.1, 0.25], b, _dt_ref), refined="min"),
+         lambda b: _with_reference([0.02, 0.05, 0.1, 0.25, 0.35], b, _dt_ref), refined="min"),
     Knob("stiffness", "Young's modulus over the base scene's (the time step follows it)",
          "material.youngs_modulus_pa = factor x base",
          lambda b: 1.0,
          lambda d, b, v: _set(d, "material.youngs_modulus_pa", float(v) * b["material.youngs_modulus_pa"]),
          lambda b: (LIGGGHTS_MODULUS_FLOOR_PA / b["material.youngs_modulus_pa"], False, 1e3),
-         lambda b: [v for v in (0.3, 1.0, 3.0, 10.0)
+         lambda b: [v for v in (0.01, 0.1, 0.3, 1.0, 3.0, 10.0)
                     if v * b["material.youngs_modulus_pa"] >= LIGGGHTS_MODULUS_FLOOR_PA], refined="max"),
     Knob("section", "tube diameter (a rectangle's width along x) over particle diameter",
          "tube.diameter_m = value x d", _section_ref, _apply_section,
          lambda b: (0.0, True, 100.0),
-         lambda b: _with_reference([4.0, 6.0, 14.0], b, _section_ref), refined="max"),
+         lambda b: _with_reference([4.0, 6.0, 16.0], b, _section_ref), refined="max"),
     Knob("bed_length", "bed length in particle diameters (the stroke scales with it)",
          "bed.length_m = value x d",
          _length_ref, _apply_bed_length,
@@ -190,16 +190,25 @@ ANALYSIS_KEYS = ("output.slice_width_m", "output.fit_exclude_piston_m", "output.
                  "output.fit_frames")      # read only by the analysis of a run, never by LIGGGHTS
 
 
-def scene_key(scene, simulation_only: bool = False) -> str:
-    """Identity of what a scene runs: equal keys give the same run (the slice width is resolved).
+def scene_identity(values: dict, simulation_only: bool = False) -> dict:
+    """The values that make a run: names left out, the slice width resolved, defaults left out (so
+    that a key added to the schema later, at its default, leaves earlier runs the same runs).
 
-    With ``simulation_only`` the analysis keys are left out: equal keys give the same LIGGGHTS runs.
+    With ``simulation_only`` the analysis keys are left out too: equal identities, same LIGGGHTS runs.
     """
-    values = dict(scene.values)
-    values["output.slice_width_m"] = scene.slice_width_m
-    for k in ("scene.name", "scene.description", *(ANALYSIS_KEYS if simulation_only else ())):
-        values.pop(k, None)
-    blob = json.dumps(values, sort_keys=True, default=repr)
+    from .scene import REQUIRED, SCHEMA
+
+    defaults = {k.path: k.default for k in SCHEMA if k.default is not REQUIRED}
+    v = dict(values)
+    if not v.get("output.slice_width_m"):
+        v["output.slice_width_m"] = v["bed.particle_diameter_m"]
+    drop = {"scene.name", "scene.description", *(ANALYSIS_KEYS if simulation_only else ())}
+    return {k: x for k, x in sorted(v.items()) if k not in drop and not (k in defaults and x == defaults[k])}
+
+
+def scene_key(scene, simulation_only: bool = False) -> str:
+    """A short hash of :func:`scene_identity`: equal keys give the same run."""
+    blob = json.dumps(scene_identity(scene.values, simulation_only), sort_keys=True, default=repr)
     return hashlib.sha1(blob.encode()).hexdigest()[:16]
 
 
@@ -299,6 +308,7 @@ def run_metrics(summary: dict, liggghts_cpu_s: float | None = None) -> dict:
         "friction_length_fit_m": summary.get("friction_length_fit_m", nan),
         "friction_length_theory_m": summary.get("friction_length_theory_m", nan),
         "friction_length_rel_error": summary.get("friction_length_rel_error", nan),
+        "delta_m": summary.get("delta_m", nan),
         "energy_residual_max": stab.get("energy_residual_max") if stab.get("energy_residual_max") is not None else nan,
         "stable": summary.get("stable"),
     }
@@ -324,6 +334,12 @@ class Runner:
         self.keep_runs = keep_runs
         self.echo = echo or (lambda msg: print(msg, file=sys.stderr, flush=True))
         self.records: dict[tuple[str, int], RunRecord] = {}
+        self.finished: dict[tuple[str, int], Path] = {}      # runs of an earlier, interrupted study
+        for stamp in sorted((out / "runs").glob("*-r*/study_scene.json")):
+            d = stamp.parent
+            if (d / "summary.json").is_file():
+                blob = json.dumps(scene_identity(json.loads(stamp.read_text())), sort_keys=True, default=repr)
+                self.finished[(hashlib.sha1(blob.encode()).hexdigest()[:16], int(d.name.rsplit("-r", 1)[1]))] = d
 
     def run(self, scene, seed: int, repeat: int, label: str) -> RunRecord:
         from .pipeline import Run
@@ -331,10 +347,9 @@ class Runner:
         key = scene_key(scene)
         if (key, repeat) in self.records:
             return self.records[(key, repeat)]
-        d = self.out / "runs" / f"{key}-r{repeat}"
+        d = self.finished.get((key, repeat), self.out / "runs" / f"{key}-r{repeat}")
         stamp, cpu_file = d / "study_scene.json", d / "study_cpu.json"
-        canon = json.dumps(scene.values, sort_keys=True, default=repr)
-        if (d / "summary.json").is_file() and stamp.is_file() and stamp.read_text() == canon:
+        if (key, repeat) in self.finished:
             cpu = json.loads(cpu_file.read_text())["liggghts_cpu_s"] if cpu_file.is_file() else None
             rec = RunRecord(key, seed, repeat, str(d), True,
                             metrics=run_metrics(json.loads((d / "summary.json").read_text()), cpu))
@@ -354,7 +369,7 @@ class Runner:
                 after = resource.getrusage(resource.RUSAGE_CHILDREN)
                 cpu = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
                 cpu_file.write_text(json.dumps({"liggghts_cpu_s": cpu}) + "\n")
-                stamp.write_text(canon)
+                stamp.write_text(json.dumps(scene.values, sort_keys=True, default=repr))
                 rec = RunRecord(key, seed, repeat, str(d), True, metrics=run_metrics(summary, cpu))
                 m = rec.metrics
                 self.echo(f"[study] {label} seed {seed} repeat {repeat + 1}: {m['wall_total_s']:.1f} s "
@@ -405,6 +420,12 @@ def error_stats(signed: list[float]) -> tuple[float, float, float, bool]:
     return err, max(abs(x) for x in xs), spread, bool(math.isfinite(spread) and err < spread)
 
 
+def _l_over_delta(m: dict) -> float:
+    """The friction length in units of delta = A/P: what converges as the tube widens (l itself
+    grows with the tube), and the same comparison as l wherever the section is fixed."""
+    return m["friction_length_fit_m"] / m["delta_m"] if m.get("delta_m") else float("nan")
+
+
 def aggregate(points: list[Point], results: dict, base) -> list[dict]:
     """Rows of the study table. ``results[(knob, value)][seed]`` is the list of RunRecords (repeats)."""
     rows = []
@@ -434,10 +455,9 @@ def aggregate(points: list[Point], results: dict, base) -> list[dict]:
             ref = (min if knob.refined == "min" else max)(ok_pts, key=lambda p: p.value)
         if name == "seed":   # one seed per point: l against the median over seeds, spreads over the sweep
             first = [physics(p, p.seeds[0]) or {} for p in pts]
-            l_med = _median([m.get("friction_length_fit_m") for m in first])
+            l_med = _median([_l_over_delta(m) for m in first if m])
             pools = {"err_theory": [m.get("friction_length_rel_error") for m in first],
-                     "err_finest": [(m["friction_length_fit_m"] - l_med) / l_med for m in first
-                                    if m and math.isfinite(l_med)],
+                     "err_finest": [_l_over_delta(m) / l_med - 1 for m in first if m and math.isfinite(l_med)],
                      "err_energy": [m.get("energy_residual_max") for m in first]}
         for p in pts:
             recs = [r for s in p.seeds for r in results[(p.knob, p.value)][s]]
@@ -449,11 +469,11 @@ def aggregate(points: list[Point], results: dict, base) -> list[dict]:
             fin = []
             for s, m in phys.items():
                 if name == "seed":
-                    fin.append((m["friction_length_fit_m"] - l_med) / l_med if m and math.isfinite(l_med) else None)
+                    fin.append(_l_over_delta(m) / l_med - 1 if m and math.isfinite(l_med) else None)
                     continue
                 r = physics(ref, s) if ref else None
-                if m and r and math.isfinite(r["friction_length_fit_m"]) and r["friction_length_fit_m"] > 0:
-                    fin.append((m["friction_length_fit_m"] - r["friction_length_fit_m"]) / r["friction_length_fit_m"])
+                if m and r and math.isfinite(_l_over_delta(r)) and _l_over_delta(r) > 0:
+                    fin.append(_l_over_delta(m) / _l_over_delta(r) - 1)
             row = {
                 "knob": name, "value": p.value, "setting": knob.setting,
                 "base_value": p.value == knob.reference(base),
@@ -639,8 +659,9 @@ Knobs: {'; '.join(f"`{k}`: {KNOBS[k].doc} ({KNOBS[k].setting})" for k in dict.fr
   that spread, i.e. not resolved from the packing noise. For the `seed` knob (one seed per row) the
   spread is that of the whole seed sweep and "l vs finest" is against the median over seeds.
 - l vs theory: fitted friction length against delta/(mu_w K) with K measured in the same run.
-  l vs finest: against the most refined value of the same knob (smallest time step, stiffest,
-  widest tube, longest bed, most frames, narrowest slices), seed by seed. Energy residual:
+  l vs finest: fitted l/delta (delta = A/P; l itself grows with the tube) against that of the most
+  refined value of the same knob (smallest time step, stiffest, widest tube, longest bed, most
+  frames, narrowest slices), seed by seed. Energy residual:
   `stability.energy_residual_max` (for a dissipative scene the energy created, often 0).
 - Wall time: median over seeds and repeats of the sum of the stage wall times (pour, perturb,
   piston, analysis); "piston" is that stage alone. Points whose LIGGGHTS runs are identical (they
@@ -650,7 +671,8 @@ Knobs: {'; '.join(f"`{k}`: {KNOBS[k].doc} ({KNOBS[k].setting})" for k in dict.fr
   inflates every wall time by about its inverse. CPU-s/(1000 p mm) = piston wall time x MPI
   processes x CPU share / thousand grains / mm of piston travel (travel = piston steps x time
   step x piston speed).
-- `*`: the base scene's value. **P**: on the Pareto front of that error against wall time over all knobs (frontier.png).
+- `*`: the base scene's value. **P**: on the Pareto front of that error against wall time over all
+  knobs but the seed (frontier.png; a seed is not a setting, its dashed line there is the spread).
 - Wave speed Us and the behind-front stress: {US_NOTE} (no dynamic scene is measured here).
 
 {recommendation_text(rec).replace(chr(10) + '  ', chr(10) + '- ')}
@@ -660,26 +682,53 @@ Knobs: {'; '.join(f"`{k}`: {KNOBS[k].doc} ({KNOBS[k].setting})" for k in dict.fr
     path.write_text(text)
 
 
+def mark_pareto(rows: list[dict]) -> None:
+    """Set ``pareto_<error>`` on every row: on the front of that error against median wall time.
+    Seeds are not settings: the seed rows take no part (they show the noise floor instead); nor do
+    the references of the error against the most refined run (zero by construction)."""
+    for stem in ERRORS:
+        cand = [r for r in rows if r["knob"] != "seed" and not (stem == "err_finest" and r["most_refined"])]
+        for r, on in zip(cand, pareto_front([r["wall_total_median_s"] for r in cand], [r[stem] for r in cand])):
+            r["pareto_" + stem] = on
+        for r in rows:
+            r.setdefault("pareto_" + stem, False)
+
+
 def plot_frontier(rows: list[dict], path: Path) -> None:
-    """Each error against median wall time, every knob on the same axes, Pareto points ringed."""
+    """Each error against median wall time, every knob on the same axes, Pareto points ringed, the
+    seed-to-seed spread as a dashed line."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import LogLocator, NullFormatter
 
-    knobs = list(dict.fromkeys(r["knob"] for r in rows))
+    knobs = list(dict.fromkeys(r["knob"] for r in rows if r["knob"] != "seed"))
     markers = dict(zip(knobs, "osD^v<>ph*"))
     colours = dict(zip(knobs, plt.rcParams["axes.prop_cycle"].by_key()["color"]))
     fig, axes = plt.subplots(1, len(ERRORS), figsize=(5.2 * len(ERRORS), 4.6))
     for ax, (stem, (label, _)) in zip(axes, ERRORS.items()):
+        ax.set_title(label, fontsize=10)
         pts = [(r["wall_total_median_s"], r[stem], r) for r in rows
                if math.isfinite(r["wall_total_median_s"]) and math.isfinite(r[stem])]
         positive = [e for _, e, _ in pts if e > 0]
-        floor = min(positive) / 3 if positive else 1e-6
+        if not positive:
+            ax.text(0.5, 0.5, "every run: 0" if pts else "not measured in this study", ha="center",
+                    transform=ax.transAxes)
+            ax.set_xticks([])
+            ax.set_yticks([])
+            continue
+        floor = min(positive) / 3
         for k in knobs:
-            xs = [c for c, e, r in pts if r["knob"] == k]
-            ys = [max(e, floor) for c, e, r in pts if r["knob"] == k]
-            if xs:
-                ax.scatter(xs, ys, marker=markers[k], color=colours[k], label=k, zorder=3)
+            xy = [(c, max(e, floor)) for c, e, r in pts if r["knob"] == k]
+            if xy:
+                ax.scatter(*zip(*xy), marker=markers[k], color=colours[k], label=k, zorder=3)
+        seeds = [(c, max(e, floor)) for c, e, r in pts if r["knob"] == "seed"]
+        if seeds:
+            ax.scatter(*zip(*seeds), marker=".", color="0.5", label="seed", zorder=3)
+        spreads = _finite(r[stem + "_spread"] for r in rows if r["knob"] == "seed") or \
+            _finite(r[stem + "_spread"] for r in rows if r.get("base_value"))
+        if spreads and spreads[0] > 0:
+            ax.axhline(spreads[0], color="0.5", ls="--", lw=1, label="seed-to-seed spread")
         front = sorted((c, max(e, floor)) for c, e, r in pts if r.get("pareto_" + stem))
         if front:
             ax.scatter(*zip(*front), s=170, facecolors="none", edgecolors="k", linewidths=1.3, zorder=4,
@@ -689,23 +738,17 @@ def plot_frontier(rows: list[dict], path: Path) -> None:
             ax.axhline(floor, color="0.6", ls=":", lw=1)
             ax.annotate("error 0 drawn here", (0.02, floor), xycoords=("axes fraction", "data"),
                         va="bottom", fontsize=8, color="0.4")
-        if not pts:
-            ax.text(0.5, 0.5, "not measured in this study", ha="center", transform=ax.transAxes)
-        else:
-            ax.set_xscale("log")
-            ax.set_yscale("log")
-            if not positive:
-                ax.set_ylim(floor / 10, floor * 10)
-            xs = [c for c, _, _ in pts]
-            if min(xs) == max(xs):
-                ax.set_xlim(min(xs) / 1.5, max(xs) * 1.5)
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.xaxis.set_minor_formatter(NullFormatter())
+        ax.xaxis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+        ax.xaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda x, _: f"{x:g}"))
         ax.set_xlabel("wall time per run, median (s)")
-        ax.set_ylabel(f"|relative error|" if stem != "err_energy" else "energy residual")
-        ax.set_title(label, fontsize=10)
+        ax.set_ylabel("energy residual" if stem == "err_energy" else "|relative error|")
         ax.grid(True, which="both", alpha=0.3)
     for ax in axes:
         if ax.get_legend_handles_labels()[0]:
-            ax.legend(fontsize=8, loc="best")
+            ax.legend(fontsize=7, loc="best")
             break
     fig.suptitle("accuracy-cost frontier (each knob swept on its own)", fontsize=11)
     fig.tight_layout()
@@ -753,9 +796,7 @@ def run_accuracy_study(scene_path: str | Path, knob_values: dict[str, list[float
             results[(p.knob, p.value)][seed] = recs
             flat += [(p.knob, p.value, r) for r in recs]
     rows = aggregate(points, results, base)
-    for stem in ERRORS:
-        for r, on in zip(rows, pareto_front([r["wall_total_median_s"] for r in rows], [r[stem] for r in rows])):
-            r["pareto_" + stem] = on
+    mark_pareto(rows)
     rec = recommend(rows)
     seed_list = sorted({s for p in points for s in p.seeds})
     meta = {"scene": base["scene.name"], "scene_file": str(scene_path), "command": command or "(library call)",
