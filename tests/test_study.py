@@ -123,6 +123,22 @@ def test_aggregate_pairs_seeds_against_the_most_refined_value():
     assert not any(r["base_value"] for r in rows)     # SMALL_SCENE runs at 0.15
 
 
+def test_wave_speed_and_stress_are_scored_against_the_most_refined_run():
+    _, base = _base()
+    us = {0.1: 200.0, 0.2: 196.0, 0.3: 180.0}
+    points = [Point("dt_fraction", v, [1]) for v in us]
+    results = {("dt_fraction", v): {1: [RunRecord(f"{v}", 1, 0, "", True, sim_key=f"{v}",
+                                                  metrics={**_metrics(NAN, NAN), "wave_speed_m_s": us[v],
+                                                           "wave_sigma_zz_behind_pa": 1e6 * us[v] / 200})]}
+               for v in us}
+    rows = {r["value"]: r for r in aggregate(points, results, base)}
+    assert rows[0.2]["err_us"] == pytest.approx(0.02) and rows[0.3]["err_us"] == pytest.approx(0.10)
+    assert rows[0.3]["err_sigma"] == pytest.approx(0.10) and rows[0.3]["wave_speed_m_s"] == 180.0
+    assert math.isnan(rows[0.3]["err_finest"])                         # no friction length in this scene
+    table = study.markdown_table(list(rows.values()))
+    assert "Us vs finest" in table and "l vs theory" not in table
+
+
 def test_points_that_differ_only_in_analysis_pool_their_timings():
     _, base = _base()
     points = [Point("slices", v, [1]) for v in (0.5, 1.0)]
@@ -157,7 +173,10 @@ def test_recommendation_takes_the_cheapest_stable_point_within_each_level():
     assert th["5%"]["value"] == 0.3 and th["10%"]["knob"] == "frames"
     assert rec["friction_length_vs_finest"]["1%"]["value"] == 0.1      # the reference itself is left out
     assert recommend([_row("dt_fraction", 0.1, 0.2, 1.0)])["friction_length_vs_theory"]["10%"] == "not reached"
-    assert set(rec["wave_speed_Us"].values()) == {study.US_NOTE}
+    assert rec["wave_speed_Us"]["1%"]["value"] == 0.1                # measured here: picked like l
+    for r in rows:
+        r["err_us"] = r["err_us_max"] = NAN
+    assert set(recommend(rows)["wave_speed_Us"].values()) == {study.NOT_TRACKED}
     assert "not reached" in study.recommendation_text(recommend([_row("seed", 1, 0.5, 1.0)]))
 
 
@@ -226,4 +245,5 @@ def test_timestep_sweep_on_a_tiny_elastic_bed(tmp_path, capsys):
     assert 0 < energy[0] < energy[1] < energy[2]
     assert energy[2] > 2 * energy[0]         # a consistent integrator, not noise
     assert "| dt_fraction | 0.1 |" in (out / "study.md").read_text()
-    assert "wave speed Us, 1%: needs the dynamic-waves issue" in printed
+    assert f"wave speed Us vs the most refined run, 1%: {study.NOT_TRACKED}" in printed
+    assert "Us vs finest" not in (out / "study.md").read_text()       # not measured: not a column

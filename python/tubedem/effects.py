@@ -59,7 +59,8 @@ def _needs_stress(s: Scene, st: str) -> str | None:
     if st != "piston":
         return None
     return _any(_key(s, "output.stress_profiles", bool),
-                _key(s, "output.friction_length_fit", bool, "the fit needs the axial stress"))
+                _key(s, "output.friction_length_fit", bool, "the fit needs the axial stress"),
+                _key(s, "output.wave_tracking", bool, "the front is tracked on the pressure"))
 
 
 def _needs_wall_forces(s: Scene, st: str) -> str | None:
@@ -75,7 +76,8 @@ def _needs_velocity(s: Scene, st: str) -> str | None:
     if st != "piston":
         return None
     return _any(_key(s, "output.velocity_profiles", bool),
-                _key(s, "output.wall_heating", bool, "the frictional power needs the slip velocity"))
+                _key(s, "output.wall_heating", bool, "the frictional power needs the slip velocity"),
+                _key(s, "output.wave_tracking", bool, "the particle velocity behind the front"))
 
 
 EFFECTS: tuple[Effect, ...] = (

@@ -335,6 +335,8 @@ class Run:
         extra = {}
         if s["output.friction_length_fit"] and not self.piston_error:
             extra.update(self._fit(res, edges, z_p).as_dict())
+        if s["output.wave_tracking"]:
+            extra.update(self._waves(res, z_p))
         if "wall_heating" in on:
             extra.update(self._wall_heating(res))
         if "stability_instruments" in on:
@@ -367,6 +369,17 @@ class Run:
         xs, sz, sn, tw = map(np.concatenate, (xs, sz, sn, tw))
         return fit_friction_length(xs, sz, sn, tw, delta_m=self.section.delta_m, mu_w=s["friction.tube_wall"],
                                    x_min_m=ex_p, x_max_m=float(z_p[-1] - ex_e))
+
+    def _waves(self, res, z_p) -> dict:
+        """Front tracking and Us (waves.py): waves.csv, wave_front.png and the summary entries."""
+        from .waves import WAVE_CSV_COLUMNS, WaveTracker, plot_front
+
+        s = self.scene
+        tr = WaveTracker(res, z_p, self.shrunk.lid_z_m, exclude_m=2.0 * s.slice_width_m).run()
+        text = ",".join(WAVE_CSV_COLUMNS) + "\n" + "".join(",".join(map(repr, r)) + "\n" for r in tr.results.rows())
+        write_text_atomic(self.out / "waves.csv", text)
+        plot_front(tr.results, self.out / "wave_front.png", title=s["scene.name"])
+        return tr.summary(s["material.density_kg_m3"], s["piston.speed_m_s"])
 
     def _stability(self, on) -> dict:
         from .dumps import iter_dumps

@@ -109,6 +109,13 @@ def report_markdown(s: dict, plots: list[Path]) -> str:
         row("bed wave speed at the final load (m/s)", "bed_wave_speed_m_s", "{:.0f}"),
         row("piston Mach number against it", "piston_mach", "{:.2g}"),
         row("axial force balance residual", "force_balance_rel_error", "{:.2e}"),
+        row("wave speed Us, front at half the plateau pressure (m/s)", "wave_speed_m_s", "{:.1f}"),
+        row("Us from mass balance with the measured phi ahead/behind (m/s)", "wave_speed_mass_balance_m_s", "{:.1f}"),
+        row("axial stress behind the front (MPa)", "wave_sigma_zz_behind_pa", "{:.3g}", 1e-6),
+        row("rho_s phi_ahead Us u_p, momentum balance (MPa)", "wave_sigma_momentum_balance_pa", "{:.3g}", 1e-6),
+        row("solid fraction ahead of the front", "wave_solid_fraction_ahead", "{:.3f}"),
+        row("solid fraction behind the front", "wave_solid_fraction_behind", "{:.3f}"),
+        row("wave thickness 10-90% (mm)", "wave_thickness_m", "{:.2f}", 1e3),
         row("wall temperature rise, largest (K)", "wall_temperature_rise_max_k", "{:.3g}"),
         row("time step (s)", "timestep_s", "{:.3g}"),
         row("time step / Rayleigh time", "timestep_over_rayleigh", "{:.3f}"),
@@ -127,5 +134,7 @@ def make_report(run_dir: str | Path, summary: dict | None = None) -> list[Path]:
     if summary is None:
         summary = json.loads((run_dir / "summary.json").read_text())
     out = make_plots(run_dir, summary)
+    if (run_dir / "wave_front.png").is_file():      # written by the wave tracking of the run
+        out.append(run_dir / "wave_front.png")
     (run_dir / "report.md").write_text(report_markdown(summary, out))
     return out + [run_dir / "report.md"]

@@ -112,6 +112,7 @@ SCHEMA: tuple[Key, ...] = (
     Key("output", "wall_stress_profiles", bool, True, "Per-slice wall normal and shear stress (needs stored wall forces)."),
     Key("output", "velocity_profiles", bool, True, "Per-slice mean axial velocity (needs velocities in the dumps)."),
     Key("output", "friction_length_fit", bool, True, "Fit the Janssen decay length and compare with delta/(mu_w K) (needs both stress profiles)."),
+    Key("output", "wave_tracking", bool, False, "Track the compaction front at half the quasi-steady pressure behind it (Borg & Vogler) and fit the wave speed Us (waves.csv; needs stress and velocity profiles)."),
     Key("output", "wall_heating", bool, False, "Frictional power per slice at the wall and the wall temperature it drives (Hill & Kapila section 5)."),
     Key("output", "vtk", bool, False, "VTK dumps of the grains (vtk/) at every frame."),
     Key("output", "stability_checks", bool, True, "Energy budget, momentum balance, containment and overlap instruments (instruments.csv, summary.json stability)."),

@@ -34,12 +34,31 @@ EXIT_BAD_INPUT = 2
 ACCURACY_LEVELS = (0.01, 0.05, 0.10)
 SEED_STEP = 1000            # seeds of a point: base, base + 1000, ... (next_prime keeps them distinct)
 LIGGGHTS_MODULUS_FLOOR_PA = 5e6
-US_NOTE = "needs the dynamic-waves issue"
+NOT_TRACKED = "not measured: the scene does not track waves (output.wave_tracking = false)"
+NOT_FITTED = "not measured: the scene does not fit the friction length (output.friction_length_fit = false)"
 ERRORS = {   # column stem -> (label, what it is measured against)
     "err_theory": ("friction length vs delta/(mu_w K)", "theory"),
     "err_finest": ("friction length / delta vs most refined run", "the most refined value of the knob, same seed"),
+    "err_us": ("wave speed Us vs most refined run", "the most refined value of the knob, same seed"),
+    "err_sigma": ("behind-front stress vs most refined run", "the most refined value of the knob, same seed"),
     "err_energy": ("energy-budget residual", "stability.energy_residual_max"),
 }
+
+
+def _num(x) -> float:
+    return float(x) if isinstance(x, (int, float)) and not isinstance(x, bool) else float("nan")
+
+
+def _l_over_delta(m: dict) -> float:
+    """The friction length in units of delta = A/P: what converges as the tube widens (l itself
+    grows with the tube), and the same comparison as l wherever the section is fixed."""
+    return _num(m.get("friction_length_fit_m")) / m["delta_m"] if m.get("delta_m") else float("nan")
+
+
+# errors against the most refined run of the same knob: the quantity compared, from run metrics
+AGAINST_FINEST = {"err_finest": _l_over_delta,
+                  "err_us": lambda m: _num(m.get("wave_speed_m_s")),
+                  "err_sigma": lambda m: _num(m.get("wave_sigma_zz_behind_pa"))}
 
 
 class StudyInputError(ValueError):
@@ -309,6 +328,8 @@ def run_metrics(summary: dict, liggghts_cpu_s: float | None = None) -> dict:
         "friction_length_theory_m": summary.get("friction_length_theory_m", nan),
         "friction_length_rel_error": summary.get("friction_length_rel_error", nan),
         "delta_m": summary.get("delta_m", nan),
+        "wave_speed_m_s": _num(summary.get("wave_speed_m_s")),
+        "wave_sigma_zz_behind_pa": _num(summary.get("wave_sigma_zz_behind_pa")),
         "energy_residual_max": stab.get("energy_residual_max") if stab.get("energy_residual_max") is not None else nan,
         "stable": summary.get("stable"),
     }
@@ -420,10 +441,8 @@ def error_stats(signed: list[float]) -> tuple[float, float, float, bool]:
     return err, max(abs(x) for x in xs), spread, bool(math.isfinite(spread) and err < spread)
 
 
-def _l_over_delta(m: dict) -> float:
-    """The friction length in units of delta = A/P: what converges as the tube widens (l itself
-    grows with the tube), and the same comparison as l wherever the section is fixed."""
-    return m["friction_length_fit_m"] / m["delta_m"] if m.get("delta_m") else float("nan")
+def _rel(a: float, b: float) -> float | None:
+    return a / b - 1 if math.isfinite(a) and math.isfinite(b) and b > 0 else None
 
 
 def aggregate(points: list[Point], results: dict, base) -> list[dict]:
@@ -455,10 +474,10 @@ def aggregate(points: list[Point], results: dict, base) -> list[dict]:
             ref = (min if knob.refined == "min" else max)(ok_pts, key=lambda p: p.value)
         if name == "seed":   # one seed per point: l against the median over seeds, spreads over the sweep
             first = [physics(p, p.seeds[0]) or {} for p in pts]
-            l_med = _median([_l_over_delta(m) for m in first if m])
+            med = {stem: _median([val(m) for m in first if m]) for stem, val in AGAINST_FINEST.items()}
             pools = {"err_theory": [m.get("friction_length_rel_error") for m in first],
-                     "err_finest": [_l_over_delta(m) / l_med - 1 for m in first if m and math.isfinite(l_med)],
-                     "err_energy": [m.get("energy_residual_max") for m in first]}
+                     "err_energy": [m.get("energy_residual_max") for m in first],
+                     **{stem: [_rel(val(m), med[stem]) for m in first if m] for stem, val in AGAINST_FINEST.items()}}
         for p in pts:
             recs = [r for s in p.seeds for r in results[(p.knob, p.value)][s]]
             good = [r.metrics for r in recs if r.ok]
@@ -466,14 +485,16 @@ def aggregate(points: list[Point], results: dict, base) -> list[dict]:
             phys = {s: physics(p, s) for s in p.seeds}
             th = [m["friction_length_rel_error"] for m in phys.values() if m]
             en = [m["energy_residual_max"] for m in phys.values() if m]
-            fin = []
+            fin = {stem: [] for stem in AGAINST_FINEST}
             for s, m in phys.items():
-                if name == "seed":
-                    fin.append(_l_over_delta(m) / l_med - 1 if m and math.isfinite(l_med) else None)
+                if not m:
                     continue
                 r = physics(ref, s) if ref else None
-                if m and r and math.isfinite(_l_over_delta(r)) and _l_over_delta(r) > 0:
-                    fin.append(_l_over_delta(m) / _l_over_delta(r) - 1)
+                for stem, val in AGAINST_FINEST.items():
+                    if name == "seed":
+                        fin[stem].append(_rel(val(m), med[stem]))
+                    elif r:
+                        fin[stem].append(_rel(val(m), val(r)))
             row = {
                 "knob": name, "value": p.value, "setting": knob.setting,
                 "base_value": p.value == knob.reference(base),
@@ -492,8 +513,10 @@ def aggregate(points: list[Point], results: dict, base) -> list[dict]:
                 "cpu_share": _median([m["cpu_share"] for m in timed]),
                 "friction_length_fit_mm": 1e3 * _median([m["friction_length_fit_m"] for m in phys.values() if m]),
                 "friction_length_theory_mm": 1e3 * _median([m["friction_length_theory_m"] for m in phys.values() if m]),
+                "wave_speed_m_s": _median([m.get("wave_speed_m_s") for m in phys.values() if m]),
+                "wave_sigma_zz_behind_mpa": 1e-6 * _median([m.get("wave_sigma_zz_behind_pa") for m in phys.values() if m]),
             }
-            for stem, signed in (("err_theory", th), ("err_finest", fin), ("err_energy", en)):
+            for stem, signed in (("err_theory", th), *fin.items(), ("err_energy", en)):
                 err, worst, spread, below = error_stats(signed)
                 if name == "seed":
                     spread = _spread(pools[stem])
@@ -547,21 +570,26 @@ def recommend(rows: list[dict], levels=ACCURACY_LEVELS) -> dict:
 
     out = {"criterion": "every seed's |relative error| <= level, every run stable; cheapest by "
                         "cpu_s_per_kparticle_mm (piston stage: wall time x MPI processes x CPU share / "
-                        "thousand particles / mm of piston travel)",
-           "friction_length_vs_theory": {}, "friction_length_vs_finest": {},
-           "wave_speed_Us": {f"{round(100 * lv)}%": US_NOTE for lv in levels}}
-    for lv in levels:
-        tag = f"{round(100 * lv)}%"
-        out["friction_length_vs_theory"][tag] = pick("err_theory", lv, False)
-        out["friction_length_vs_finest"][tag] = pick("err_finest", lv, True)
+                        "thousand particles / mm of piston travel)"}
+    for what, (stem, _) in RECOMMENDED.items():
+        measured = any(math.isfinite(r[stem]) for r in rows)
+        out[what] = {f"{round(100 * lv)}%": pick(stem, lv, stem in AGAINST_FINEST) if measured
+                     else (NOT_TRACKED if stem in ("err_us", "err_sigma") else NOT_FITTED) for lv in levels}
     return out
+
+
+RECOMMENDED = {   # recommendation.json key -> (error stem, title)
+    "friction_length_vs_theory": ("err_theory", "friction length vs delta/(mu_w K)"),
+    "friction_length_vs_finest": ("err_finest", "friction length vs the most refined run"),
+    "wave_speed_Us": ("err_us", "wave speed Us vs the most refined run"),
+    "behind_front_stress": ("err_sigma", "behind-front stress vs the most refined run"),
+}
 
 
 def recommendation_text(rec: dict) -> str:
     lines = ["Recommendation (cheapest settings found; cost in CPU-seconds per thousand particles per mm of "
              "piston travel):"]
-    for what, title in (("friction_length_vs_theory", "friction length vs delta/(mu_w K)"),
-                        ("friction_length_vs_finest", "friction length vs the most refined run")):
+    for what, (_, title) in RECOMMENDED.items():
         for tag, r in rec[what].items():
             if isinstance(r, str):
                 lines.append(f"  {title}, {tag}: {r}")
@@ -570,8 +598,6 @@ def recommendation_text(rec: dict) -> str:
                              f"{r['cpu_s_per_kparticle_mm']:.3g} CPU-s/(1000 particles mm), "
                              f"error {100 * r['error']:.2f}% (worst seed {100 * r['error_max_over_seeds']:.2f}%, "
                              f"seed spread {_fmt_pct(r['seed_spread'])}), run {r['wall_total_median_s']:.0f} s")
-    for tag, r in rec["wave_speed_Us"].items():
-        lines.append(f"  wave speed Us, {tag}: {r}")
     return "\n".join(lines)
 
 
@@ -581,9 +607,9 @@ def recommendation_text(rec: dict) -> str:
 CSV_COLUMNS = ["knob", "value", "setting", "base_value", "most_refined", "seeds", "runs", "runs_failed", "stable",
                "n_particles", "processes", "steps_piston", "piston_travel_mm", "wall_total_median_s",
                "wall_piston_median_s", "particle_steps_per_s", "cpu_s_per_kparticle_mm", "cpu_share",
-               "friction_length_fit_mm", "friction_length_theory_mm",
+               "friction_length_fit_mm", "friction_length_theory_mm", "wave_speed_m_s", "wave_sigma_zz_behind_mpa",
                *[f"{s}{suf}" for s in ERRORS for suf in ("", "_max", "_spread", "_below_spread")],
-               "pareto_err_theory", "pareto_err_finest", "pareto_err_energy", "failure"]
+               *[f"pareto_{s}" for s in ERRORS], "failure"]
 
 
 def _fmt_pct(x) -> str:
@@ -619,14 +645,25 @@ def _cell(r, stem) -> str:
     if not math.isfinite(e):
         return "-"
     text = f"{100 * e:.2f}% ± {_fmt_pct(s)}" if math.isfinite(s) else f"{100 * e:.2f}%"
-    if stem == "err_finest" and r["most_refined"]:
+    if stem in AGAINST_FINEST and r["most_refined"]:
         return "0 (reference)"
     return text + (" (< spread)" if r[stem + "_below_spread"] else "")
 
 
+SHORT = {"err_theory": "l vs theory", "err_finest": "l vs finest", "err_us": "Us vs finest",
+         "err_sigma": "stress vs finest", "err_energy": "energy residual"}
+
+
+def measured_errors(rows: list[dict]) -> list[str]:
+    """The error stems with at least one value in the study (a quasi-static scene has no Us, a
+    dynamic one no friction length); the energy residual always."""
+    return [s for s in ERRORS if s == "err_energy" or any(math.isfinite(r[s]) for r in rows)]
+
+
 def markdown_table(rows: list[dict]) -> str:
+    stems = measured_errors(rows)
     head = ("| knob | value | grains | wall time median (s) | piston (s) | particle-steps/s | "
-            "CPU-s/(1000 p mm) | CPU share | l vs theory | l vs finest | energy residual | stable |")
+            "CPU-s/(1000 p mm) | CPU share | " + " | ".join(SHORT[s] for s in stems) + " | stable |")
     out = [head, "|" + "---|" * (head.count("|") - 1)]
     for r in rows:
         mark = lambda stem: " **P**" if r.get("pareto_" + stem) else ""
@@ -634,8 +671,7 @@ def markdown_table(rows: list[dict]) -> str:
                    f"{_fmt(r['wall_total_median_s'], '.1f')} | {_fmt(r['wall_piston_median_s'], '.1f')} | "
                    f"{_fmt(r['particle_steps_per_s'], '.3g')} | {_fmt(r['cpu_s_per_kparticle_mm'], '.3g')} | "
                    f"{_fmt(r.get('cpu_share', float('nan')), '.2f')} | "
-                   f"{_cell(r, 'err_theory')}{mark('err_theory')} | {_cell(r, 'err_finest')}{mark('err_finest')} | "
-                   f"{_cell(r, 'err_energy')}{mark('err_energy')} | "
+                   + " | ".join(f"{_cell(r, s)}{mark(s)}" for s in stems) + " | "
                    f"{'yes' if r['stable'] else ('FAILED' if r['runs_failed'] == r['runs'] else 'no')} |")
     return "\n".join(out)
 
@@ -657,11 +693,13 @@ Knobs: {'; '.join(f"`{k}`: {KNOBS[k].doc} ({KNOBS[k].setting})" for k in dict.fr
 - Errors are relative. Each cell is the median over seeds of |error| ± the seed-to-seed spread
   (sample standard deviation of the signed error over seeds); "(< spread)" marks an error below
   that spread, i.e. not resolved from the packing noise. For the `seed` knob (one seed per row) the
-  spread is that of the whole seed sweep and "l vs finest" is against the median over seeds.
+  spread is that of the whole seed sweep and the "vs finest" errors are against the median over seeds.
 - l vs theory: fitted friction length against delta/(mu_w K) with K measured in the same run.
   l vs finest: fitted l/delta (delta = A/P; l itself grows with the tube) against that of the most
   refined value of the same knob (smallest time step, stiffest, widest tube, longest bed, most
-  frames, narrowest slices), seed by seed. Energy residual:
+  frames, narrowest slices), seed by seed. Us vs finest and stress vs finest: the wave speed from
+  the front tracked at half the plateau pressure (waves.py) and the median axial stress behind the
+  front, against the most refined run, seed by seed (scenes with output.wave_tracking). Energy residual:
   `stability.energy_residual_max` (for a dissipative scene the energy created, often 0).
 - Wall time: median over seeds and repeats of the sum of the stage wall times (pour, perturb,
   piston, analysis); "piston" is that stage alone. Points whose LIGGGHTS runs are identical (they
@@ -673,7 +711,9 @@ Knobs: {'; '.join(f"`{k}`: {KNOBS[k].doc} ({KNOBS[k].setting})" for k in dict.fr
   step x piston speed).
 - `*`: the base scene's value. **P**: on the Pareto front of that error against wall time over all
   knobs but the seed (frontier.png; a seed is not a setting, its dashed line there is the spread).
-- Wave speed Us and the behind-front stress: {US_NOTE} (no dynamic scene is measured here).
+- Errors not measured by this scene are left out of the table: {'; '.join(
+    f"{SHORT[s]} ({NOT_TRACKED if s in ('err_us', 'err_sigma') else NOT_FITTED})"
+    for s in ERRORS if s not in measured_errors(rows)) or 'none'}.
 
 {recommendation_text(rec).replace(chr(10) + '  ', chr(10) + '- ')}
 """
@@ -687,7 +727,7 @@ def mark_pareto(rows: list[dict]) -> None:
     Seeds are not settings: the seed rows take no part (they show the noise floor instead); nor do
     the references of the error against the most refined run (zero by construction)."""
     for stem in ERRORS:
-        cand = [r for r in rows if r["knob"] != "seed" and not (stem == "err_finest" and r["most_refined"])]
+        cand = [r for r in rows if r["knob"] != "seed" and not (stem in AGAINST_FINEST and r["most_refined"])]
         for r, on in zip(cand, pareto_front([r["wall_total_median_s"] for r in cand], [r[stem] for r in cand])):
             r["pareto_" + stem] = on
         for r in rows:
@@ -705,8 +745,11 @@ def plot_frontier(rows: list[dict], path: Path) -> None:
     knobs = list(dict.fromkeys(r["knob"] for r in rows if r["knob"] != "seed"))
     markers = dict(zip(knobs, "osD^v<>ph*"))
     colours = dict(zip(knobs, plt.rcParams["axes.prop_cycle"].by_key()["color"]))
-    fig, axes = plt.subplots(1, len(ERRORS), figsize=(5.2 * len(ERRORS), 4.6))
-    for ax, (stem, (label, _)) in zip(axes, ERRORS.items()):
+    stems = measured_errors(rows)
+    fig, axes = plt.subplots(1, len(stems), figsize=(5.2 * len(stems), 4.6), squeeze=False)
+    axes = axes[0]
+    for ax, stem in zip(axes, stems):
+        label = ERRORS[stem][0]
         ax.set_title(label, fontsize=10)
         pts = [(r["wall_total_median_s"], r[stem], r) for r in rows
                if math.isfinite(r["wall_total_median_s"]) and math.isfinite(r[stem])]

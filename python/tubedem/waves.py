@@ -1,0 +1,241 @@
+"""Compaction-wave tracking on slice profiles: front position, wave speed Us, state behind the front.
+
+Borg & Vogler (seeds/001 in /work/shared/seeds, section 4) place the leading edge of a compaction
+wave where the section-averaged pressure first reaches half its quasi-steady value behind the front,
+and get the wave speed from front positions against time; Menikoff & Kober (seeds/002) read the
+compacted state behind the front as a point of the porous Hugoniot. :class:`WaveTracker` does this
+on the per-slice profiles of :class:`tubedem.slices.SliceAverager`, frame by frame: the plateau
+behind the front and the front position are found together (a few fixed-point passes), then Us is
+the least-squares slope of front position against time over the longest run of consecutive frames
+whose front is clear of the piston and of the end plate. The steady-wave jump conditions (mass and momentum, stress ahead of
+the front taken as zero) are returned beside the measured values as a consistency check. SI units:
+positions in m measured from the piston's starting position into the bed, times in s, stresses in Pa.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .slices import Results
+
+__all__ = ["WAVE_CSV_COLUMNS", "WaveResults", "WaveTracker", "jump_conditions"]
+
+WAVE_CSV_COLUMNS = ("time_s", "piston_m", "front_m", "behind_pa", "thickness_m", "used")
+
+
+def jump_conditions(u_p_m_s: float, phi_ahead: float, phi_behind: float, density_kg_m3: float) -> tuple[float, float]:
+    """Steady compaction wave into a bed at rest and unstressed: Us from mass, sigma from momentum.
+
+    Mass: phi0 Us = phi1 (Us - u_p), so Us = u_p phi1 / (phi1 - phi0); momentum: sigma = rho_s phi0 Us u_p.
+    """
+    if not phi_behind > phi_ahead:
+        return float("nan"), float("nan")
+    us = u_p_m_s * phi_behind / (phi_behind - phi_ahead)
+    return us, density_kg_m3 * phi_ahead * us * u_p_m_s
+
+
+class WaveResults(Results):
+    """Per-frame arrays (``front_m``, ``behind_pa``, ``thickness_m``, ``used``) and the fit (``us_m_s`` ...)."""
+
+    def rows(self) -> list[tuple]:
+        """One row of :data:`WAVE_CSV_COLUMNS` per frame."""
+        return [tuple(int(self[k][i]) if k == "used" else float(self[k][i]) for k in WAVE_CSV_COLUMNS)
+                for i in range(len(self.time_s))]
+
+
+class WaveTracker:
+    """Track the compaction front in ``SliceResults`` of a piston moving toward -z.
+
+    ``z_piston_m[k]`` is the piston face at frame k and ``lid_z_m`` its starting position, so the
+    front position is x_f = lid - z_front. ``field`` is the tracked profile (Borg & Vogler use the
+    pressure); ``level`` the fraction of the plateau that marks the front. Slices within
+    ``exclude_m`` of the piston are left out of the plateau (they feel the piston face), and a
+    frame enters the Us fit only when its front is at least ``exclude_m`` ahead of the piston and
+    behind ``end_z_m + exclude_m`` (the end plate at ``end_z_m``).
+    """
+
+    results_class = WaveResults
+
+    def __init__(self, slices, z_piston_m, lid_z_m: float, *, exclude_m: float, end_z_m: float = 0.0,
+                 field: str = "pressure_pa", level: float = 0.5, passes: int = 4):
+        if not 0.0 < level < 1.0:
+            raise ValueError(f"wave tracking level {level!r}: allowed 0 < level < 1")
+        if field not in slices:
+            raise ValueError(f"wave tracking field {field!r} is not in the slice results; "
+                             f"allowed: {', '.join(k for k in ('pressure_pa', 'sigma_zz_pa', 'solid_fraction') if k in slices)}")
+        self.slices = slices
+        self.z_piston_m = np.asarray(z_piston_m, dtype=float)
+        self.lid_z_m = float(lid_z_m)
+        self.exclude_m = float(exclude_m)
+        self.end_z_m = float(end_z_m)
+        self.field = field
+        self.level = float(level)
+        self.passes = int(passes)
+        self.results = self.results_class()
+
+    def run(self):
+        self.results = self.results_class()
+        self._prepare()
+        for k in range(len(self.z_piston_m)):
+            self._single_frame(k)
+        self._conclude()
+        return self
+
+    def _prepare(self):
+        sl = self.slices
+        self._z = np.asarray(sl.z_centres_m, dtype=float)
+        self._hi = np.asarray(sl.edges_m, dtype=float)[1:]
+        self._acc = {k: [] for k in ("front_m", "behind_pa", "thickness_m", "used", "phi_behind",
+                                     "phi_ahead", "vz_behind", "sigma_zz_behind")}
+
+    @staticmethod
+    def _front(x, f, target):
+        """Farthest x (interpolated) where f still reaches ``target``, scanning from the piston."""
+        at = np.nonzero(f >= target)[0]
+        if at.size == 0:
+            return math.nan
+        i = int(at.max())
+        if i + 1 >= x.size:
+            return float(x[i])
+        f0, f1 = f[i], f[i + 1]
+        return float(x[i] + (x[i + 1] - x[i]) * (f0 - target) / (f0 - f1)) if f0 != f1 else float(x[i])
+
+    def _single_frame(self, k):
+        sl, acc, nan = self.slices, self._acc, math.nan
+        z_p = self.z_piston_m[k]
+        inside = (self._hi <= z_p) & np.isfinite(sl[self.field][k])
+        order = np.argsort(-self._z[inside])            # from the piston into the bed
+        x = (z_p - self._z[inside])[order]
+        f = sl[self.field][k][inside][order]
+        front = plateau = nan
+        if x.size >= 3 and np.nanmax(f) > 0:
+            plateau = float(np.percentile(f[x >= self.exclude_m], 90)) if np.any(x >= self.exclude_m) else nan
+            for _ in range(self.passes):
+                if not plateau > 0:
+                    break
+                front = self._front(x, f, self.level * plateau)
+                behind = (x >= self.exclude_m) & (x <= front - self.exclude_m)
+                if not behind.any():
+                    break
+                plateau = float(np.median(f[behind]))
+        # 10-90% rise of the plateau, over the front
+        thick = nan
+        if math.isfinite(front) and plateau > 0:
+            x90, x10 = self._front(x, f, 0.9 * plateau), self._front(x, f, 0.1 * plateau)
+            thick = x10 - x90 if math.isfinite(x10) and math.isfinite(x90) else nan
+        x_lab = (self.lid_z_m - z_p) + front if math.isfinite(front) else nan
+        used = (math.isfinite(front) and front >= 2 * self.exclude_m
+                and z_p - front >= self.end_z_m + self.exclude_m)
+        behind_all = (x >= self.exclude_m) & (x <= front - self.exclude_m) if math.isfinite(front) else np.zeros(x.size, bool)
+        ahead = x >= front + self.exclude_m if math.isfinite(front) else np.zeros(x.size, bool)
+
+        def med(name, mask):
+            if name not in sl or not mask.any():
+                return nan
+            v = sl[name][k][inside][order][mask]
+            v = v[np.isfinite(v)]
+            return float(np.median(v)) if v.size else nan
+
+        acc["front_m"].append(x_lab)
+        acc["behind_pa"].append(plateau)
+        acc["thickness_m"].append(thick)
+        acc["used"].append(bool(used and behind_all.any()))
+        acc["phi_behind"].append(med("solid_fraction", behind_all))
+        acc["phi_ahead"].append(med("solid_fraction", ahead))
+        acc["vz_behind"].append(med("vz_m_s", behind_all))
+        acc["sigma_zz_behind"].append(med("sigma_zz_pa", behind_all))
+
+    def _conclude(self):
+        res, acc, nan = self.results, self._acc, math.nan
+        t = np.asarray(self.slices.times, dtype=float)
+        res.time_s = t
+        res.piston_m = self.lid_z_m - self.z_piston_m
+        for k, v in acc.items():
+            res[k] = np.asarray(v, dtype=bool if k == "used" else float)
+        res.used = _longest_run(res.used)
+        u = res.used
+        res.field = self.field
+        res.level = self.level
+        res.frames_used = int(u.sum())
+        res.us_m_s = res.us_stderr_m_s = nan
+        if res.frames_used >= 3:
+            A = np.column_stack([t[u], np.ones(u.sum())])
+            coef, *_ = np.linalg.lstsq(A, res.front_m[u], rcond=None)
+            resid = res.front_m[u] - A @ coef
+            res.us_m_s = float(coef[0])
+            dof = max(1, u.sum() - 2)
+            cov = (resid @ resid / dof) * np.linalg.inv(A.T @ A)
+            res.us_stderr_m_s = float(math.sqrt(max(cov[0, 0], 0.0)))
+
+        def med(name):
+            v = res[name][u]
+            v = v[np.isfinite(v)]
+            return float(np.median(v)) if v.size else nan
+
+        res.behind_median_pa = med("behind_pa")
+        res.sigma_zz_behind_pa = med("sigma_zz_behind")
+        res.phi_behind = med("phi_behind")
+        res.phi_ahead = med("phi_ahead")
+        res.particle_velocity_m_s = -med("vz_behind")        # the piston pushes toward -z
+        res.thickness_median_m = med("thickness_m")
+        del self._acc
+
+    def summary(self, density_kg_m3: float, piston_speed_m_s: float) -> dict:
+        """summary.json entries: measured wave and, beside it, the jump conditions from the measured
+        densities and the piston speed (a steady wave moves the compacted bed with the piston)."""
+        r = self.results
+        us_mass, sigma_mom = jump_conditions(piston_speed_m_s, r.phi_ahead, r.phi_behind, density_kg_m3)
+
+        def f(x):
+            return float(x) if x is not None and math.isfinite(x) else None
+
+        rise = r.thickness_median_m / r.us_m_s if math.isfinite(r.us_m_s) and r.us_m_s > 0 else math.nan
+        return {"wave_field": r.field, "wave_level": r.level, "wave_frames_used": r.frames_used,
+                "wave_speed_m_s": f(r.us_m_s), "wave_speed_stderr_m_s": f(r.us_stderr_m_s),
+                "wave_behind_pa": f(r.behind_median_pa), "wave_sigma_zz_behind_pa": f(r.sigma_zz_behind_pa),
+                "wave_solid_fraction_behind": f(r.phi_behind), "wave_solid_fraction_ahead": f(r.phi_ahead),
+                "wave_particle_velocity_m_s": f(r.particle_velocity_m_s),
+                "wave_thickness_m": f(r.thickness_median_m), "wave_rise_time_s": f(rise),
+                "wave_speed_mass_balance_m_s": f(us_mass), "wave_sigma_momentum_balance_pa": f(sigma_mom)}
+
+
+
+def _longest_run(mask: np.ndarray) -> np.ndarray:
+    """The longest block of consecutive True frames: the steady transit of one front (an early
+    frame with the front briefly clear of the piston, before the wave is formed, is left out)."""
+    best, start, out = (0, 0), None, np.zeros_like(mask)
+    for i, m in enumerate(list(mask) + [False]):
+        if m and start is None:
+            start = i
+        elif not m and start is not None:
+            if i - start > best[1] - best[0]:
+                best = (start, i)
+            start = None
+    out[best[0]:best[1]] = True
+    return out
+
+
+def plot_front(r: WaveResults, path, title: str = "") -> None:
+    """x-t diagram: front and piston positions against time, the Us fit over the frames used."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    t = 1e6 * r.time_s
+    ax.plot(t, 1e3 * r.piston_m, "k-", lw=1, label="piston")
+    ax.plot(t[~r.used], 1e3 * r.front_m[~r.used], "o", mfc="none", color="0.5", label="front (not fitted)")
+    ax.plot(t[r.used], 1e3 * r.front_m[r.used], "o", color="C0", label="front (fitted)")
+    if math.isfinite(r.us_m_s):
+        tu = r.time_s[r.used]
+        c = np.mean(r.front_m[r.used]) - r.us_m_s * np.mean(tu)
+        ax.plot(t[r.used], 1e3 * (c + r.us_m_s * tu), "-", color="C1",
+                label=f"Us = {r.us_m_s:.1f} +- {r.us_stderr_m_s:.1f} m/s")
+    ax.set_xlabel("time (us)")
+    ax.set_ylabel("distance from the piston's start (mm)")
+    ax.set_title(f"{title}: front at {r.level:g} x the plateau of {r.field}", fontsize=9)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)

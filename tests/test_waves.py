@@ -1,0 +1,94 @@
+"""Front tracking and Us on synthetic slice profiles (no LIGGGHTS): a steady front of known speed."""
+import math
+
+import numpy as np
+import pytest
+
+from tubedem.slices import SliceResults
+from tubedem.waves import WAVE_CSV_COLUMNS, WaveTracker, jump_conditions
+
+LID, DZ, UP, US, P1 = 0.040, 0.001, 20.0, 160.0, 2.0e6
+PHI0, RHO = 0.55, 2500.0
+
+
+def synthetic(n_frames=30, t_end=180e-6, width=0.0015, noise=0.0, seed=1):
+    """Profiles of a steady wave from a piston at LID moving to -z at UP: tanh front at speed US."""
+    rng = np.random.default_rng(seed)
+    edges = np.arange(0.0, LID + DZ / 2, DZ)
+    z = 0.5 * (edges[:-1] + edges[1:])
+    t = np.linspace(0.0, t_end, n_frames)
+    z_p = LID - UP * t
+    phi1 = PHI0 * US / (US - UP)
+    front_z = LID - US * t
+    step = 0.5 * (1 + np.tanh((z[None, :] - front_z[:, None]) / (width / 2)))      # 1 behind, 0 ahead
+    p = P1 * step * (1 + noise * rng.standard_normal(step.shape))
+    p[z[None, :] > z_p[:, None]] = 0.0                                               # above the piston: empty
+    res = SliceResults(edges_m=edges, z_centres_m=z, dz_m=np.diff(edges), timesteps=np.arange(n_frames),
+                       times=t, pressure_pa=p, sigma_zz_pa=1.5 * p,
+                       solid_fraction=PHI0 + (phi1 - PHI0) * step, vz_m_s=-UP * step)
+    return res, z_p, phi1
+
+
+def test_recovers_the_speed_plateau_and_state_of_a_steady_front():
+    res, z_p, phi1 = synthetic()
+    tr = WaveTracker(res, z_p, LID, exclude_m=2 * DZ).run()
+    r = tr.results
+    assert r.frames_used >= 15
+    assert r.us_m_s == pytest.approx(US, rel=2e-3)
+    assert r.behind_median_pa == pytest.approx(P1, rel=1e-3)
+    assert r.sigma_zz_behind_pa == pytest.approx(1.5 * P1, rel=1e-3)
+    assert r.phi_behind == pytest.approx(phi1, rel=1e-3) and r.phi_ahead == pytest.approx(PHI0, rel=1e-3)
+    assert r.particle_velocity_m_s == pytest.approx(UP, rel=1e-3)
+    # tanh of half-width w/2: the 10-90% rise is w/2 * 2 atanh(0.8) = 1.10 w/2 ... within a slice
+    assert r.thickness_median_m == pytest.approx(0.0015 / 2 * 2 * math.atanh(0.8), abs=0.5 * DZ)
+    s = tr.summary(RHO, UP)
+    assert s["wave_speed_mass_balance_m_s"] == pytest.approx(US, rel=2e-3)
+    assert s["wave_sigma_momentum_balance_pa"] == pytest.approx(RHO * PHI0 * US * UP, rel=2e-3)
+    assert s["wave_rise_time_s"] == pytest.approx(r.thickness_median_m / r.us_m_s)
+
+
+def test_noise_of_ten_percent_still_gives_us_within_two_percent():
+    res, z_p, _ = synthetic(noise=0.10, seed=7)
+    r = WaveTracker(res, z_p, LID, exclude_m=2 * DZ).run().results
+    assert r.us_m_s == pytest.approx(US, rel=0.02)
+    assert abs(r.us_m_s - US) < 4 * r.us_stderr_m_s + 1e-9
+
+
+def test_frames_with_the_front_at_the_piston_or_the_end_plate_are_left_out():
+    res, z_p, _ = synthetic(n_frames=60, t_end=300e-6)      # the front reaches the end plate at 250 us
+    r = WaveTracker(res, z_p, LID, exclude_m=2 * DZ).run().results
+    assert not r.used[0]                                     # front still at the piston
+    x_end = LID - r.front_m                                  # front's z
+    assert not np.any(r.used & (x_end < 2 * DZ))
+    assert r.us_m_s == pytest.approx(US, rel=5e-3)
+
+
+def test_a_bed_at_rest_gives_no_wave():
+    res, z_p, _ = synthetic()
+    res.pressure_pa = np.zeros_like(res.pressure_pa)
+    r = WaveTracker(res, z_p, LID, exclude_m=2 * DZ).run().results
+    assert r.frames_used == 0 and math.isnan(r.us_m_s)
+
+
+def test_rows_and_bad_arguments():
+    res, z_p, _ = synthetic(n_frames=5)
+    r = WaveTracker(res, z_p, LID, exclude_m=2 * DZ).run().results
+    rows = r.rows()
+    assert len(rows) == 5 and len(rows[0]) == len(WAVE_CSV_COLUMNS)
+    with pytest.raises(ValueError, match="level"):
+        WaveTracker(res, z_p, LID, exclude_m=DZ, level=1.5)
+    with pytest.raises(ValueError, match="allowed: pressure_pa"):
+        WaveTracker(res, z_p, LID, exclude_m=DZ, field="wall_shear_pa")
+
+
+def test_jump_conditions():
+    us, sig = jump_conditions(10.0, 0.5, 0.625, 2000.0)
+    assert us == pytest.approx(50.0) and sig == pytest.approx(2000.0 * 0.5 * 50.0 * 10.0)
+    assert all(math.isnan(x) for x in jump_conditions(10.0, 0.6, 0.6, 2000.0))
+
+
+def test_only_the_longest_run_of_consecutive_frames_is_fitted():
+    from tubedem.waves import _longest_run
+    m = np.array([0, 1, 0, 0, 1, 1, 1, 0, 1, 1], bool)
+    assert _longest_run(m).tolist() == [False] * 4 + [True] * 3 + [False] * 3
+    assert not _longest_run(np.zeros(3, bool)).any()
