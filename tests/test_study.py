@@ -247,3 +247,13 @@ def test_timestep_sweep_on_a_tiny_elastic_bed(tmp_path, capsys):
     assert "| dt_fraction | 0.1 |" in (out / "study.md").read_text()
     assert f"wave speed Us vs the most refined run, 1%: {study.NOT_TRACKED}" in printed
     assert "Us vs finest" not in (out / "study.md").read_text()       # not measured: not a column
+
+
+def test_seed_averaging_gives_the_seeds_a_level_needs():
+    rows = [_row("seed", 1, 0.01, 1.0, spread=0.03), _row("dt_fraction", 0.15, 0.01, 2.0, spread=0.02)]
+    rows[1]["base_value"] = True
+    a = study.seed_averaging(rows)["friction_length_vs_theory"]
+    assert a["seed_spread"] == 0.03                      # the seed knob's spread wins over the base point's
+    assert a["seeds_needed"] == {"1%": 9, "5%": 1, "10%": 1}
+    assert a["base_cpu_s_per_kparticle_mm"] == 2.0
+    assert "9 for 1%" in study.recommendation_text(study.recommend(rows))

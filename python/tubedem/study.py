@@ -575,6 +575,24 @@ def recommend(rows: list[dict], levels=ACCURACY_LEVELS) -> dict:
         measured = any(math.isfinite(r[stem]) for r in rows)
         out[what] = {f"{round(100 * lv)}%": pick(stem, lv, stem in AGAINST_FINEST) if measured
                      else (NOT_TRACKED if stem in ("err_us", "err_sigma") else NOT_FITTED) for lv in levels}
+    out["seed_averaging"] = seed_averaging(rows, levels)
+    return out
+
+
+def seed_averaging(rows: list[dict], levels=ACCURACY_LEVELS) -> dict:
+    """The packing noise floor: the seed-to-seed spread s of each error (from the ``seed`` knob's
+    rows, else the base scene's point) and the seeds N = ceil((s / level)^2) whose mean has a
+    standard error within each level (N runs at the base scene's cost)."""
+    out = {}
+    for what, (stem, _) in RECOMMENDED.items():
+        spread = (_finite(r[stem + "_spread"] for r in rows if r["knob"] == "seed")
+                  or _finite(r[stem + "_spread"] for r in rows if r.get("base_value")))
+        if not spread:
+            continue
+        sp = spread[0]
+        base_cost = _finite(r["cpu_s_per_kparticle_mm"] for r in rows if r.get("base_value"))
+        out[what] = {"seed_spread": sp, "base_cpu_s_per_kparticle_mm": base_cost[0] if base_cost else None,
+                     "seeds_needed": {f"{round(100 * lv)}%": max(1, math.ceil((sp / lv) ** 2)) for lv in levels}}
     return out
 
 
@@ -598,6 +616,11 @@ def recommendation_text(rec: dict) -> str:
                              f"{r['cpu_s_per_kparticle_mm']:.3g} CPU-s/(1000 particles mm), "
                              f"error {100 * r['error']:.2f}% (worst seed {100 * r['error_max_over_seeds']:.2f}%, "
                              f"seed spread {_fmt_pct(r['seed_spread'])}), run {r['wall_total_median_s']:.0f} s")
+    for what, a in rec.get("seed_averaging", {}).items():
+        title = RECOMMENDED[what][1]
+        need = ", ".join(f"{n} for {tag}" for tag, n in a["seeds_needed"].items())
+        lines.append(f"  {title}: seed-to-seed spread {_fmt_pct(a['seed_spread'])}; seeds whose mean is within "
+                     f"the level (standard error): {need}")
     return "\n".join(lines)
 
 
