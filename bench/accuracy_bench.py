@@ -30,7 +30,10 @@ from tubedem.scene import SceneError, load  # noqa: E402
 from tubedem.study import KNOBS, StudyInputError, recommendation_text, run_accuracy_study, toml_text  # noqa: E402
 
 SCENES = {"default": {},
-          "zero_friction_shock": {"stiffness": [0.01, 0.03, 0.1, 0.3, 1.0]}}   # knob -> values other than its defaults
+          # glass at its real modulus: softening only; at 20 m/s a step of 0.35 Rayleigh times is under
+          # 10 steps per Hertz collision (refused), so the sweep stops at 0.3
+          "zero_friction_shock": {"stiffness": [0.01, 0.03, 0.1, 0.3, 1.0],
+                                  "dt_fraction": [0.02, 0.05, 0.1, 0.15, 0.25, 0.3]}}   # knob -> values other than its defaults
 
 
 def main() -> int:

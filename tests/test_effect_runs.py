@@ -107,7 +107,7 @@ def test_liggghts_accepts_the_rendered_piston_stage(small_run, tmp_path, edits):
     shutil.copy(out / "inputs" / "piston.stl", tmp_path / "inputs")
     r = 0.5 * summary["particle_diameter_m"]
     values, _, _ = piston_values(sc, r, r)
-    values.pop("target_force", None), values.pop("max_chunks", None)
+    values.pop("target_force", None), values.pop("max_checks", None)
     values.update(steps=200, dump_every=100, thermo_every=50)
     log = Liggghts(tmp_path, progress=False).run(Stage("piston", "in.piston", {}, script_text=render_stage(sc, "piston", values)))
     assert log.n_steps[-1] == 200 and log.n_atoms == summary["n_particles"]

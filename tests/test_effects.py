@@ -44,7 +44,22 @@ def test_minimal_piston_stage_has_no_optional_commands():
     assert s.property_globals() == {"youngsModulus", "poissonsRatio", "coefficientRestitution", "coefficientFriction"}
     assert s.variable("restitution") == "1.0"
     assert all(s.fix(w)[-2:] == ["tangential_damping", "off"] for w in ("tube", "bottom", "pistonwall"))
-    assert "check/timestep/gran" not in s.fix_styles() and "ave/time" not in s.fix_styles()
+    assert "check/timestep/gran" not in s.fix_styles()
+    # the one averaging fix is the target-load stop's (piston.target_stress_pa), on the piston force alone
+    assert [f[1] for f in s.named("fix") if f[3] == "ave/time"] == ["pistonavg"]
+    assert s.fix("pistonavg")[-1] == "v_F_pist"
+
+
+def test_a_stroke_without_target_load_runs_its_steps_without_the_stop_test():
+    s = rendered(scene(piston__target_stress_pa=0.0))
+    assert s.fix("pistonavg") is None and "last" not in [d[1] for d in s.named("dump")]
+    assert s.named("run") == [["run", s.variable("steps")]]
+
+
+def test_the_target_stop_writes_the_last_frame_with_the_frame_columns():
+    s = rendered(scene())
+    assert s.dump_columns("last") == s.dump_columns("frames")
+    assert ["run", "0", "post", "no"] in s.named("run")
 
 
 def test_stability_instruments_add_budget_and_timestep_check():

@@ -173,3 +173,22 @@ def test_thermo_stream_generator_and_chunks():
     assert [s for s, _ in stream.feed("7 12\n8 13\nLoop time of 1 on 1 procs for 3 steps with 13 atoms\n")] == [7, 8]
     assert not stream.in_block and stream.n_atoms == [13]
     assert stream.feed("9 14\n") == []  # outside a block
+
+
+def test_a_run_0_block_is_dropped_with_its_setup_values(log_path):
+    text = LOG_TEXT.replace("Total wall time: 0:00:03\n", """run 0 post no
+Setting up run at Tue Jan 16 10:12:36 2024
+
+Memory usage per processor = 4.6 Mbytes
+    Step    Atoms         KinEng            c_1         Volume            CPU 
+    2000      300   0.0005     1.2e-04      0.0002531     1.25 
+Loop time of 3.7e-07 on 2 procs for 0 steps with 300 atoms
+
+Total wall time: 0:00:03
+""")
+    log = read_log(text)
+    assert log.n_steps == [1000, 1000, 0] and log.column("c_1")[-1] == 1.2e-04
+    kept = log.without_empty_runs()
+    assert kept.n_steps == [1000, 1000] and len(kept.runs) == 2 and kept.completed
+    assert kept.column("c_1")[-1] == 6e-05
+    assert read_log(LOG_TEXT).without_empty_runs().column("Step").tolist() == log.column("Step").tolist()[:-1]

@@ -145,6 +145,20 @@ class Log:
         """Every thermo block was closed by a ``Loop time`` line and no ERROR was printed."""
         return not self.errors and len(self.loop_times_s) >= len(self.runs)
 
+    def without_empty_runs(self) -> "Log":
+        """The log without its ``run 0`` blocks. Such a run only sets up (to write a frame); its one
+        thermo line repeats the step before it with setup-time values, and LIGGGHTS' mesh/surface/stress
+        reports the piston force twice over at setup."""
+        if len(self.n_steps) != len(self.runs):
+            return self
+        keep = [k for k, n in enumerate(self.n_steps) if n > 0]
+
+        def pick(xs):
+            return [xs[k] for k in keep] if len(xs) == len(self.runs) else xs
+
+        return Log(pick(self.runs), pick(self.loop_times_s), self.warnings, self.errors, pick(self.n_procs),
+                   pick(self.n_steps), pick(self.n_atoms_per_run), self.version)
+
     def column(self, name: str) -> np.ndarray:
         """``name`` concatenated over all runs that have it."""
         parts = [r[name] for r in self.runs if name in r]

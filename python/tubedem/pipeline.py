@@ -293,8 +293,8 @@ class Run:
             write_piston(self.out / "inputs" / "piston_resume.stl",
                          self.shrunk.lid_z_m - s["piston.speed_m_s"] * start * self.dt, self.section.half_extent_m)
             values["piston_stl"] = "inputs/piston_resume.stl"
-            if "max_chunks" in values:
-                values["max_chunks"] = max(1, values["max_chunks"] - start // every)
+            if "max_checks" in values:
+                values["max_checks"] = max(1, values["max_checks"] - start // values["thermo_every"])
             else:
                 values["steps"] = max(every, steps - start)
         if "vtk" in on:
@@ -317,7 +317,7 @@ class Run:
         if restart_file is not None:
             log = _join_logs(read_log(self.out / "logs" / "log.piston"), log, start)
             self.steps["piston"] = int(log.column("Step").max())
-        self.piston_log = log
+        self.piston_log = log.without_empty_runs()
         self.piston_steps = steps
 
     # -- stage 3 and 4: profiles and comparison -----------------------------------------------

@@ -53,6 +53,7 @@ VAR_DOCS = {
     "dump_every": "steps between dumped frames",
     "target_force": "N, the piston stage stops once the piston force exceeds it",
     "max_chunks": "chunks of steps before giving up",
+    "max_checks": "target-force checks, one per thermo_every steps, before giving up",
     "restart_every": "steps between restart files",
     "thermo_every": "steps between thermo lines",
     "skin": "m, neighbour-list skin",
@@ -196,7 +197,17 @@ def render_stage(scene: Scene, stage: str, values: dict, restart_file: str | Non
         fmt = " ".join("%d" if c in ("id", "type") else "%.17g" for c in cols)
         body += [f"dump frames all custom ${{dump_every}} ${{out_dir}}/dumps/dump.*.txt {' '.join(cols)}",
                  f'dump_modify frames sort id format "{fmt}"', *_includes(on, ["vtk", "restart_files"]), ""]
-        body.append("include inputs/inc.target" if "target_force" in values else "run ${steps}")
+        if "target_force" in values:
+            # a stop between two frames writes its own frame (run 0 tallies the per-atom stress)
+            body += ["include inputs/inc.target",
+                     'if "${off_frame} == 0" then "jump SELF piston_end"',
+                     "undump frames",
+                     f"dump last all custom 1 ${{out_dir}}/dumps/dump.*.txt {' '.join(cols)}",
+                     f'dump_modify last sort id format "{fmt}"',
+                     "run 0 post no",
+                     "label piston_end"]
+        else:
+            body.append("run ${steps}")
     return "\n".join(head + body) + "\n"
 
 

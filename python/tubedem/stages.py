@@ -143,7 +143,7 @@ def piston_values(scene: Scene, radius_min_m: float, radius_max_m: float) -> tup
         values["restart_every"] = every * s["output.restart_every_frames"]
     if s["piston.target_stress_pa"] > 0:
         values["target_force"] = s["piston.target_stress_pa"] * s.section.area_m2
-        values["max_chunks"] = steps // every
+        values["max_checks"] = steps // thermo
         del values["steps"]
     return values, steps, every
 

@@ -328,6 +328,7 @@ def run_metrics(summary: dict, liggghts_cpu_s: float | None = None) -> dict:
         "friction_length_theory_m": summary.get("friction_length_theory_m", nan),
         "friction_length_rel_error": summary.get("friction_length_rel_error", nan),
         "delta_m": summary.get("delta_m", nan),
+        "piston_stress_final_pa": _num(summary.get("piston_stress_final_pa")),
         "wave_speed_m_s": _num(summary.get("wave_speed_m_s")),
         "wave_sigma_zz_behind_pa": _num(summary.get("wave_sigma_zz_behind_pa")),
         "energy_residual_max": stab.get("energy_residual_max") if stab.get("energy_residual_max") is not None else nan,
@@ -513,6 +514,7 @@ def aggregate(points: list[Point], results: dict, base) -> list[dict]:
                 "cpu_share": _median([m["cpu_share"] for m in timed]),
                 "friction_length_fit_mm": 1e3 * _median([m["friction_length_fit_m"] for m in phys.values() if m]),
                 "friction_length_theory_mm": 1e3 * _median([m["friction_length_theory_m"] for m in phys.values() if m]),
+                "piston_stress_final_mpa": 1e-6 * _median([m.get("piston_stress_final_pa") for m in phys.values() if m]),
                 "wave_speed_m_s": _median([m.get("wave_speed_m_s") for m in phys.values() if m]),
                 "wave_sigma_zz_behind_mpa": 1e-6 * _median([m.get("wave_sigma_zz_behind_pa") for m in phys.values() if m]),
             }
@@ -628,7 +630,7 @@ def recommendation_text(rec: dict) -> str:
 # Outputs
 # ------------------------------------------------------------------------------------------
 CSV_COLUMNS = ["knob", "value", "setting", "base_value", "most_refined", "seeds", "runs", "runs_failed", "stable",
-               "n_particles", "processes", "steps_piston", "piston_travel_mm", "wall_total_median_s",
+               "n_particles", "processes", "steps_piston", "piston_travel_mm", "piston_stress_final_mpa", "wall_total_median_s",
                "wall_piston_median_s", "particle_steps_per_s", "cpu_s_per_kparticle_mm", "cpu_share",
                "friction_length_fit_mm", "friction_length_theory_mm", "wave_speed_m_s", "wave_sigma_zz_behind_mpa",
                *[f"{s}{suf}" for s in ERRORS for suf in ("", "_max", "_spread", "_below_spread")],
@@ -685,12 +687,13 @@ def measured_errors(rows: list[dict]) -> list[str]:
 
 def markdown_table(rows: list[dict]) -> str:
     stems = measured_errors(rows)
-    head = ("| knob | value | grains | wall time median (s) | piston (s) | particle-steps/s | "
+    head = ("| knob | value | grains | final piston stress (MPa) | wall time median (s) | piston (s) | particle-steps/s | "
             "CPU-s/(1000 p mm) | CPU share | " + " | ".join(SHORT[s] for s in stems) + " | stable |")
     out = [head, "|" + "---|" * (head.count("|") - 1)]
     for r in rows:
         mark = lambda stem: " **P**" if r.get("pareto_" + stem) else ""
         out.append(f"| {r['knob']} | {_val(r['value'])}{'*' if r['base_value'] else ''} | {_fmt(r['n_particles'], '.0f')} | "
+                   f"{_fmt(r.get('piston_stress_final_mpa', float('nan')), '.3g')} | "
                    f"{_fmt(r['wall_total_median_s'], '.1f')} | {_fmt(r['wall_piston_median_s'], '.1f')} | "
                    f"{_fmt(r['particle_steps_per_s'], '.3g')} | {_fmt(r['cpu_s_per_kparticle_mm'], '.3g')} | "
                    f"{_fmt(r.get('cpu_share', float('nan')), '.2f')} | "
@@ -732,6 +735,9 @@ Knobs: {'; '.join(f"`{k}`: {KNOBS[k].doc} ({KNOBS[k].setting})" for k in dict.fr
   inflates every wall time by about its inverse. CPU-s/(1000 p mm) = piston wall time x MPI
   processes x CPU share / thousand grains / mm of piston travel (travel = piston steps x time
   step x piston speed).
+- Final piston stress: median over seeds. A scene with a target stress stops its piston at the
+  first frame beyond the target, so knobs that change the stress rise per frame (stiffness,
+  frames) also change the stress the profiles are measured at.
 - `*`: the base scene's value. **P**: on the Pareto front of that error against wall time over all
   knobs but the seed (frontier.png; a seed is not a setting, its dashed line there is the spread).
 - Errors not measured by this scene are left out of the table: {'; '.join(
