@@ -375,7 +375,10 @@ class Run:
         from .waves import WAVE_CSV_COLUMNS, WaveTracker, plot_front
 
         s = self.scene
-        tr = WaveTracker(res, z_p, self.shrunk.lid_z_m, exclude_m=2.0 * s.slice_width_m).run()
+        # two slices, and never under two grain diameters: a finer slicing resolves the profile
+        # better but does not move the fitting window closer to the piston or the end plate
+        exclude = 2.0 * max(s.slice_width_m, 2.0 * float(np.mean(self.radius)))
+        tr = WaveTracker(res, z_p, self.shrunk.lid_z_m, exclude_m=exclude).run()
         text = ",".join(WAVE_CSV_COLUMNS) + "\n" + "".join(",".join(map(repr, r)) + "\n" for r in tr.results.rows())
         write_text_atomic(self.out / "waves.csv", text)
         plot_front(tr.results, self.out / "wave_front.png", title=s["scene.name"])

@@ -394,9 +394,10 @@ class Runner:
                 stamp.write_text(json.dumps(scene.values, sort_keys=True, default=repr))
                 rec = RunRecord(key, seed, repeat, str(d), True, metrics=run_metrics(summary, cpu))
                 m = rec.metrics
+                physics = (f"Us {m['wave_speed_m_s']:.1f} m/s" if math.isfinite(m["wave_speed_m_s"])
+                           else f"friction length error {_pct(m['friction_length_rel_error'])}")
                 self.echo(f"[study] {label} seed {seed} repeat {repeat + 1}: {m['wall_total_s']:.1f} s "
-                          f"(piston {m['wall_piston_s']:.1f} s), {m['n_particles']} grains, friction length "
-                          f"error {_pct(m['friction_length_rel_error'])}")
+                          f"(piston {m['wall_piston_s']:.1f} s), {m['n_particles']} grains, {physics}")
             if not self.keep_runs:
                 for sub in ("dumps", "packing", "vtk"):
                     shutil.rmtree(d / sub, ignore_errors=True)
