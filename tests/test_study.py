@@ -150,10 +150,11 @@ def test_points_that_differ_only_in_analysis_pool_their_timings():
     assert rows[1]["base_value"] and rows[0]["most_refined"]
 
 
-def _row(knob, value, err, cost, stable=True, spread=0.001, refined=False):
+def _row(knob, value, err, cost, stable=True, spread=0.001, refined=False, base=False, n=1000):
     row = {"knob": knob, "value": value, "setting": KNOBS[knob].setting, "stable": stable, "most_refined": refined,
-           "cpu_s_per_kparticle_mm": cost, "wall_total_median_s": 10 * cost, "wall_piston_median_s": 5 * cost,
-           "particle_steps_per_s": 1e6 / cost, "n_particles": 1000}
+           "base_value": base, "cpu_s_per_kparticle_mm": cost, "wall_total_median_s": 10 * cost,
+           "wall_piston_median_s": 5 * cost, "processes": 1, "cpu_share": 1.0, "piston_travel_mm": 1.0,
+           "particle_steps_per_s": 1e6 / cost, "n_particles": n}
     for stem in study.ERRORS:
         row.update({stem: err, stem + "_max": err, stem + "_spread": spread, stem + "_below_spread": err < spread})
     return row
@@ -171,12 +172,31 @@ def test_recommendation_takes_the_cheapest_stable_point_within_each_level():
     th = rec["friction_length_vs_theory"]
     assert (th["1%"]["knob"], th["1%"]["value"], th["1%"]["cpu_s_per_kparticle_mm"]) == ("dt_fraction", 0.1, 5.0)
     assert th["5%"]["value"] == 0.3 and th["10%"]["knob"] == "frames"
-    assert rec["friction_length_vs_finest"]["1%"]["value"] == 0.1      # the reference itself is left out
+    assert "friction_length_vs_finest" not in rec           # one knob alone: no recommendation against the finest
     assert recommend([_row("dt_fraction", 0.1, 0.2, 1.0)])["friction_length_vs_theory"]["10%"] == "not reached"
-    assert rec["wave_speed_Us"]["1%"]["value"] == 0.1                # measured here: picked like l
+    assert set(rec["combined"]) == {"friction_length_vs_finest", "wave_speed_Us", "behind_front_stress"}
     for r in rows:
         r["err_us"] = r["err_us_max"] = NAN
     assert set(recommend(rows)["wave_speed_Us"].values()) == {study.NOT_TRACKED}
+    assert "wave_speed_Us" not in recommend(rows)["combined"]
+
+
+def test_combined_settings_add_the_errors_of_every_knob_and_multiply_their_costs():
+    rows = [_row("dt_fraction", 0.05, 0.0, 9.0, refined=True), _row("dt_fraction", 0.1, 0.008, 5.0, base=True),
+            _row("dt_fraction", 0.3, 0.04, 2.0),
+            _row("section", 10, 0.03, 5.0, base=True), _row("section", 16, 0.0, 12.0, refined=True, n=2560)]
+    at5 = study.combined_settings(rows, "err_finest", 0.05)
+    # dt 0.1 with the base section (3.8%) costs 5; dt 0.3 with the wide tube (4%) costs 5 x 2/5 x 12/5 = 4.8
+    assert at5["settings"] == {"dt_fraction": 0.3, "section": 16}
+    assert at5["estimated_error"] == pytest.approx(0.04) and at5["piston_cpu_s"] == pytest.approx(5 * 5 * 0.4 * 2.4)
+    assert at5["n_particles"] == pytest.approx(2560)
+    assert at5["cpu_s_per_kparticle_mm"] == pytest.approx(at5["piston_cpu_s"] / 2.56)
+    at1 = study.combined_settings(rows, "err_finest", 0.01)
+    assert at1["settings"] == {"dt_fraction": 0.1, "section": 16}
+    # the last refinement step of the section (3%) is above 1%: the reference itself is in question
+    assert at1["reference_last_step"] == {"section": {"value": 10, "error": 0.03}}
+    rows[4]["stable"] = False
+    assert study.combined_settings(rows, "err_finest", 0.01).startswith("not reached")
     assert "not reached" in study.recommendation_text(recommend([_row("seed", 1, 0.5, 1.0)]))
 
 
@@ -245,7 +265,7 @@ def test_timestep_sweep_on_a_tiny_elastic_bed(tmp_path, capsys):
     assert 0 < energy[0] < energy[1] < energy[2]
     assert energy[2] > 2 * energy[0]         # a consistent integrator, not noise
     assert "| dt_fraction | 0.1 |" in (out / "study.md").read_text()
-    assert f"wave speed Us vs the most refined run, 1%: {study.NOT_TRACKED}" in printed
+    assert f"wave speed Us vs the most refined run: {study.NOT_TRACKED}" in printed
     assert "Us vs finest" not in (out / "study.md").read_text()       # not measured: not a column
 
 

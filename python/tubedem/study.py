@@ -576,10 +576,83 @@ def recommend(rows: list[dict], levels=ACCURACY_LEVELS) -> dict:
                         "thousand particles / mm of piston travel)"}
     for what, (stem, _) in RECOMMENDED.items():
         measured = any(math.isfinite(r[stem]) for r in rows)
-        out[what] = {f"{round(100 * lv)}%": pick(stem, lv, stem in AGAINST_FINEST) if measured
+        if stem in AGAINST_FINEST and measured:
+            continue            # one knob changed alone is no recommendation here: see "combined"
+        out[what] = {f"{round(100 * lv)}%": pick(stem, lv, False) if measured
                      else (NOT_TRACKED if stem in ("err_us", "err_sigma") else NOT_FITTED) for lv in levels}
+    out["combined"] = {what: {f"{round(100 * lv)}%": combined_settings(rows, stem, lv) for lv in levels}
+                       for what, (stem, _) in RECOMMENDED.items()
+                       if stem in AGAINST_FINEST and any(math.isfinite(r[stem]) for r in rows)}
     out["seed_averaging"] = seed_averaging(rows, levels)
     return out
+
+
+def _piston_cpu_s(r: dict) -> float:
+    share = r.get("cpu_share", float("nan"))
+    return r["wall_piston_median_s"] * (r.get("processes") or 1) * (min(share, 1.0) if math.isfinite(share) else 1.0)
+
+
+def combined_settings(rows: list[dict], stem: str, level: float) -> dict | str:
+    """The cheapest combination of knob values, one per swept knob, whose estimated error is within
+    ``level``: the one-knob-at-a-time sweeps give each knob's error at each value (worst seed, 0 at
+    the knob's most refined value), and to first order independent errors add, so the estimate is
+    their sum. That the base scene is within ``level`` of each knob's most refined value is then not
+    assumed: a knob whose base value is far from converged must be refined too. Cost: the base
+    point's piston-stage CPU-seconds times each chosen value's ratio to it (likewise the grains and
+    the piston travel), so also CPU-s per thousand particles per mm. The error is relative to the
+    most refined value of every knob; beyond that the sweep says nothing."""
+    knobs = {}
+    for r in rows:
+        if r["knob"] == "seed":
+            continue
+        knobs.setdefault(r["knob"], []).append(r)
+    base = {k: next((r for r in rs if r.get("base_value")), None) for k, rs in knobs.items()}
+    options, last_step = {}, {}
+    for k, rs in knobs.items():
+        b = base[k]
+        if b is None or not _piston_cpu_s(b) > 0:
+            continue
+        opts = []
+        for r in rs:
+            e = 0.0 if r["most_refined"] else r[stem + "_max"]
+            if r["stable"] and math.isfinite(e) and math.isfinite(_piston_cpu_s(r)):
+                opts.append((r["value"], e, _piston_cpu_s(r) / _piston_cpu_s(b), r["n_particles"] / b["n_particles"],
+                             r["piston_travel_mm"] / b["piston_travel_mm"],
+                             r["wall_total_median_s"] / b["wall_total_median_s"]))
+        if opts:
+            options[k] = opts
+        ref = next((r for r in rs if r["most_refined"]), None)
+        if ref is not None:      # the change over the last refinement step: how converged the reference is
+            order = sorted(rs, key=lambda r: r["value"])
+            i = order.index(ref)
+            nxt = order[i - 1] if i > 0 else (order[1] if len(order) > 1 else None)
+            if nxt is not None and math.isfinite(nxt[stem]):
+                last_step[k] = {"value": nxt["value"], "error": nxt[stem]}
+    if not options:
+        return "not measured"
+    any_base = next(b for k, b in base.items() if k in options)
+    best = None
+    import itertools
+    for combo in itertools.product(*options.values()):
+        err = sum(o[1] for o in combo)
+        if err > level:
+            continue
+        cpu = _piston_cpu_s(any_base) * math.prod(o[2] for o in combo)
+        if best is None or (cpu, err) < (best[0], best[1]):
+            best = (cpu, err, combo)
+    if best is None:
+        floor = sum(min(o[1] for o in opts) for opts in options.values())
+        return f"not reached (the most refined value of every knob together: {100 * floor:.2f}% estimated)"
+    cpu, err, combo = best
+    n = any_base["n_particles"] * math.prod(o[3] for o in combo)
+    travel = any_base["piston_travel_mm"] * math.prod(o[4] for o in combo)
+    return {"settings": {k: o[0] for k, o in zip(options, combo)},
+            "estimated_error": err,
+            "error_by_knob": {k: o[1] for k, o in zip(options, combo)},
+            "piston_cpu_s": cpu, "n_particles": n, "piston_travel_mm": travel,
+            "cpu_s_per_kparticle_mm": cpu / (n / 1e3) / travel,
+            "wall_total_s": any_base["wall_total_median_s"] * math.prod(o[5] for o in combo),
+            "reference_last_step": {k: v for k, v in last_step.items() if v["error"] > level}}
 
 
 def seed_averaging(rows: list[dict], levels=ACCURACY_LEVELS) -> dict:
@@ -611,7 +684,11 @@ def recommendation_text(rec: dict) -> str:
     lines = ["Recommendation (cheapest settings found; cost in CPU-seconds per thousand particles per mm of "
              "piston travel):"]
     for what, (_, title) in RECOMMENDED.items():
-        for tag, r in rec[what].items():
+        per_level = rec.get(what, {})
+        if per_level and all(isinstance(r, str) and r.startswith("not measured") for r in per_level.values()):
+            lines.append(f"  {title}: {next(iter(per_level.values()))}")
+            continue
+        for tag, r in per_level.items():
             if isinstance(r, str):
                 lines.append(f"  {title}, {tag}: {r}")
             else:
@@ -619,6 +696,21 @@ def recommendation_text(rec: dict) -> str:
                              f"{r['cpu_s_per_kparticle_mm']:.3g} CPU-s/(1000 particles mm), "
                              f"error {100 * r['error']:.2f}% (worst seed {100 * r['error_max_over_seeds']:.2f}%, "
                              f"seed spread {_fmt_pct(r['seed_spread'])}), run {r['wall_total_median_s']:.0f} s")
+    for what, per_level in rec.get("combined", {}).items():
+        title = RECOMMENDED[what][1]
+        for tag, c in per_level.items():
+            if isinstance(c, str):
+                lines.append(f"  {title}, {tag}, every knob together: {c}")
+                continue
+            changed = ", ".join(f"{k} = {_val(v)}" for k, v in c["settings"].items())
+            caveat = "; ".join(f"{k} {100 * v['error']:.1f}% from {_val(v['value'])}"
+                               for k, v in c["reference_last_step"].items())
+            lines.append(f"  {title}, {tag}, every knob together: {changed}; estimated error "
+                         f"{100 * c['estimated_error']:.2f}% (sum over knobs, worst seed, against every knob's "
+                         f"most refined value), piston stage {c['piston_cpu_s']:.3g} CPU-s for "
+                         f"{c['n_particles']:.0f} grains, {c['cpu_s_per_kparticle_mm']:.3g} CPU-s/(1000 particles mm), "
+                         f"run about {c['wall_total_s']:.0f} s"
+                         + (f" (last refinement steps above this level: {caveat})" if caveat else ""))
     for what, a in rec.get("seed_averaging", {}).items():
         title = RECOMMENDED[what][1]
         need = ", ".join(f"{n} for {tag}" for tag, n in a["seeds_needed"].items())
