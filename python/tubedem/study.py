@@ -847,9 +847,11 @@ Knobs: {'; '.join(f"`{k}`: {KNOBS[k].doc} ({KNOBS[k].setting})" for k in dict.fr
 def mark_pareto(rows: list[dict]) -> None:
     """Set ``pareto_<error>`` on every row: on the front of that error against median wall time.
     Seeds are not settings: the seed rows take no part (they show the noise floor instead); nor do
-    the references of the error against the most refined run (zero by construction)."""
+    unstable points, nor the references of the error against the most refined run (zero by
+    construction)."""
     for stem in ERRORS:
-        cand = [r for r in rows if r["knob"] != "seed" and not (stem in AGAINST_FINEST and r["most_refined"])]
+        cand = [r for r in rows if r["knob"] != "seed" and r["stable"]
+                and not (stem in AGAINST_FINEST and r["most_refined"])]
         for r, on in zip(cand, pareto_front([r["wall_total_median_s"] for r in cand], [r[stem] for r in cand])):
             r["pareto_" + stem] = on
         for r in rows:
@@ -887,6 +889,9 @@ def plot_frontier(rows: list[dict], path: Path) -> None:
             xy = [(c, max(e, floor)) for c, e, r in pts if r["knob"] == k]
             if xy:
                 ax.scatter(*zip(*xy), marker=markers[k], color=colours[k], label=k, zorder=3)
+        shaky = [(c, max(e, floor)) for c, e, r in pts if not r["stable"]]
+        if shaky:
+            ax.scatter(*zip(*shaky), marker="x", s=60, color="k", label="unstable (flagged)", zorder=5)
         seeds = [(c, max(e, floor)) for c, e, r in pts if r["knob"] == "seed"]
         if seeds:
             ax.scatter(*zip(*seeds), marker=".", color="0.5", label="seed", zorder=3)
