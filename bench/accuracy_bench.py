@@ -10,7 +10,7 @@ own around two scenes, two packing seeds per point:
 
 Each study is written to bench/accuracy/<scene>/ (study.csv, study_runs.csv, study.md,
 frontier.png, recommendation.json). Finished runs in bench/accuracy/<scene>/runs/ are reused, so an
-interrupted bench resumes; --fresh starts over. About 45 + 30 minutes on 2 idle cores.
+interrupted bench resumes; --fresh starts over. Measured: 40 + 23 minutes on 2 cores.
 
 Usage: .venv/bin/python bench/accuracy_bench.py [--scene default|zero_friction_shock|all] [--seeds 2]
        [--repeats 1] [--knobs dt_fraction,stiffness] [--processes N] [--out DIR] [--fresh]
