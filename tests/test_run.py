@@ -40,7 +40,9 @@ def test_packing_reaches_phi0_without_overlaps(small_run):
 def test_friction_length_matches_janssen(small_run):
     _, s, _ = small_run
     assert s["friction_length_theory_m"] == pytest.approx(s["delta_m"] / (s["mu_w"] * s["K"]))
-    assert abs(s["friction_length_rel_error"]) < 0.15
+    # measured on the default scene's sweeps (bench/ACCURACY.md): D = 6 d is 15.7% +- 5.0% off theory
+    # and a 20 d bed 9.2% +- 10%; this bed is both, so the bound is 25% (a wrong K or delta is off by far more)
+    assert abs(s["friction_length_rel_error"]) < 0.25
     assert 0.1 < s["K"] < 1.0
     # Coulomb: the wall cannot carry more shear than mu_w times its normal stress
     assert 0.0 < s["mu_mobilised"] <= 1.05 * s["mu_w"]

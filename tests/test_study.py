@@ -266,7 +266,8 @@ def test_timestep_sweep_on_a_tiny_elastic_bed(tmp_path, capsys):
     assert energy[2] > 2 * energy[0]         # a consistent integrator, not noise
     assert "| dt_fraction | 0.1 |" in (out / "study.md").read_text()
     assert f"wave speed Us vs the most refined run: {study.NOT_TRACKED}" in printed
-    assert "Us vs finest" not in (out / "study.md").read_text()       # not measured: not a column
+    header = next(l for l in (out / "study.md").read_text().splitlines() if l.startswith("| knob |"))
+    assert "Us vs finest" not in header and "energy residual" in header    # not measured: not a column
 
 
 def test_seed_averaging_gives_the_seeds_a_level_needs():
