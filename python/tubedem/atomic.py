@@ -28,3 +28,10 @@ def write_text_atomic(path: str | os.PathLike, text: str) -> Path:
             pass
         raise
     return path
+
+
+def write_csv_atomic(path: str | os.PathLike, columns, rows) -> Path:
+    """A CSV of named ``columns``, one line per row; floats as repr (shortest round-tripping
+    text, 'nan' for NaN)."""
+    text = ",".join(columns) + "\n" + "".join(",".join(map(repr, row)) + "\n" for row in rows)
+    return write_text_atomic(path, text)

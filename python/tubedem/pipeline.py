@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
-from .atomic import write_text_atomic
+from .atomic import write_csv_atomic, write_text_atomic
 from .compare import fit_friction_length
 from .dumps import iter_dumps, read_dump
 from .effects import active_effects
@@ -379,13 +379,11 @@ class Run:
         # better but does not move the fitting window closer to the piston or the end plate
         exclude = 2.0 * max(s.slice_width_m, 2.0 * float(np.mean(self.radius)))
         tr = WaveTracker(res, z_p, self.shrunk.lid_z_m, exclude_m=exclude).run()
-        text = ",".join(WAVE_CSV_COLUMNS) + "\n" + "".join(",".join(map(repr, r)) + "\n" for r in tr.results.rows())
-        write_text_atomic(self.out / "waves.csv", text)
+        write_csv_atomic(self.out / "waves.csv", WAVE_CSV_COLUMNS, tr.results.rows())
         plot_front(tr.results, self.out / "wave_front.png", title=s["scene.name"])
         return tr.summary(s["material.density_kg_m3"], s["piston.speed_m_s"])
 
     def _stability(self, on) -> dict:
-        from .dumps import iter_dumps
         from .stability import Limits, assess
 
         s = self.scene

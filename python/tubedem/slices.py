@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .atomic import write_text_atomic
+from .atomic import write_csv_atomic
 
 from .dumps import Frame, iter_dumps
 
@@ -348,7 +348,4 @@ def write_profiles_csv(results: SliceResults, path: str | os.PathLike,
     if unknown:
         raise ValueError(f"profile columns {unknown} unknown; allowed: {', '.join(CSV_COLUMNS)}")
     columns = [c for c in CSV_COLUMNS if c in columns]
-    rows = results.to_rows(time_per_step_s, columns)
-    # repr gives the shortest round-tripping float text ('nan' for NaN).
-    text = ",".join(columns) + "\n" + "".join(",".join(map(repr, row)) + "\n" for row in rows)
-    return write_text_atomic(path, text)
+    return write_csv_atomic(path, columns, results.to_rows(time_per_step_s, columns))

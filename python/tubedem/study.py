@@ -18,6 +18,7 @@ import argparse
 import copy
 import csv
 import hashlib
+import itertools
 import json
 import math
 import resource
@@ -225,10 +226,14 @@ def scene_identity(values: dict, simulation_only: bool = False) -> dict:
     return {k: x for k, x in sorted(v.items()) if k not in drop and not (k in defaults and x == defaults[k])}
 
 
-def scene_key(scene, simulation_only: bool = False) -> str:
+def identity_key(values: dict, simulation_only: bool = False) -> str:
     """A short hash of :func:`scene_identity`: equal keys give the same run."""
-    blob = json.dumps(scene_identity(scene.values, simulation_only), sort_keys=True, default=repr)
+    blob = json.dumps(scene_identity(values, simulation_only), sort_keys=True, default=repr)
     return hashlib.sha1(blob.encode()).hexdigest()[:16]
+
+
+def scene_key(scene, simulation_only: bool = False) -> str:
+    return identity_key(scene.values, simulation_only)
 
 
 @dataclass
@@ -360,8 +365,8 @@ class Runner:
         for stamp in sorted((out / "runs").glob("*-r*/study_scene.json")):
             d = stamp.parent
             if (d / "summary.json").is_file():
-                blob = json.dumps(scene_identity(json.loads(stamp.read_text())), sort_keys=True, default=repr)
-                self.finished[(hashlib.sha1(blob.encode()).hexdigest()[:16], int(d.name.rsplit("-r", 1)[1]))] = d
+                key = identity_key(json.loads(stamp.read_text()))
+                self.finished[(key, int(d.name.rsplit("-r", 1)[1]))] = d
 
     def run(self, scene, seed: int, repeat: int, label: str) -> RunRecord:
         from .pipeline import Run
@@ -551,17 +556,16 @@ def pareto_front(costs, errors) -> list[bool]:
 
 
 def recommend(rows: list[dict], levels=ACCURACY_LEVELS) -> dict:
-    """For each accuracy level, the cheapest stable point whose every seed is within it.
+    """For each accuracy level against theory, the cheapest stable point whose every seed is within
+    it; against the most refined run, the cheapest combination of every knob (:func:`combined_settings`).
 
     Cost is CPU-seconds of the piston stage per thousand particles per millimetre of piston travel;
     equal costs (points that differ only in their analysis) go to the smaller error. A seed is not
-    a setting, so the seed knob is never recommended; against the most refined run the reference
-    itself (zero by construction) is left out.
+    a setting, so the seed knob is never recommended.
     """
-    def pick(stem, level, exclude_ref):
+    def pick(stem, level):
         cands = [r for r in rows if r["stable"] and r["knob"] != "seed" and math.isfinite(r[stem + "_max"])
-                 and r[stem + "_max"] <= level and math.isfinite(r["cpu_s_per_kparticle_mm"])
-                 and not (exclude_ref and r["most_refined"])]
+                 and r[stem + "_max"] <= level and math.isfinite(r["cpu_s_per_kparticle_mm"])]
         if not cands:
             return "not reached"
         best = min(cands, key=lambda r: (r["cpu_s_per_kparticle_mm"], r[stem]))
@@ -578,7 +582,7 @@ def recommend(rows: list[dict], levels=ACCURACY_LEVELS) -> dict:
         measured = any(math.isfinite(r[stem]) for r in rows)
         if stem in AGAINST_FINEST and measured:
             continue            # one knob changed alone is no recommendation here: see "combined"
-        out[what] = {f"{round(100 * lv)}%": pick(stem, lv, False) if measured
+        out[what] = {f"{round(100 * lv)}%": pick(stem, lv) if measured
                      else (NOT_TRACKED if stem in ("err_us", "err_sigma") else NOT_FITTED) for lv in levels}
     out["combined"] = {what: {f"{round(100 * lv)}%": combined_settings(rows, stem, lv) for lv in levels}
                        for what, (stem, _) in RECOMMENDED.items()
@@ -632,7 +636,6 @@ def combined_settings(rows: list[dict], stem: str, level: float) -> dict | str:
         return "not measured"
     any_base = next(b for k, b in base.items() if k in options)
     best = None
-    import itertools
     for combo in itertools.product(*options.values()):
         err = sum(o[1] for o in combo)
         if err > level:
@@ -828,9 +831,10 @@ Knobs: {'; '.join(f"`{k}`: {KNOBS[k].doc} ({KNOBS[k].setting})" for k in dict.fr
   inflates every wall time by about its inverse. CPU-s/(1000 p mm) = piston wall time x MPI
   processes x CPU share / thousand grains / mm of piston travel (travel = piston steps x time
   step x piston speed).
-- Final piston stress: median over seeds. A scene with a target stress stops its piston at the
-  first frame beyond the target, so knobs that change the stress rise per frame (stiffness,
-  frames) also change the stress the profiles are measured at.
+- Final piston stress: median over seeds. A scene with a target stress stops its piston after
+  the first thermo block (a fifth of a frame) whose mean piston force exceeds the target, so
+  knobs that change the stress rise per block (stiffness, frames) also change, a little, the
+  stress the profiles are measured at.
 - `*`: the base scene's value. **P**: on the Pareto front of that error against wall time over all
   knobs but the seed (frontier.png; a seed is not a setting, its dashed line there is the spread).
 - Errors not measured by this scene are left out of the table: {'; '.join(

@@ -131,11 +131,7 @@ class WaveTracker:
         ahead = x >= front + self.exclude_m if math.isfinite(front) else np.zeros(x.size, bool)
 
         def med(name, mask):
-            if name not in sl or not mask.any():
-                return nan
-            v = sl[name][k][inside][order][mask]
-            v = v[np.isfinite(v)]
-            return float(np.median(v)) if v.size else nan
+            return _finite_median(sl[name][k][inside][order][mask]) if name in sl and mask.any() else nan
 
         acc["front_m"].append(x_lab)
         acc["behind_pa"].append(plateau)
@@ -169,9 +165,7 @@ class WaveTracker:
             res.us_stderr_m_s = float(math.sqrt(max(cov[0, 0], 0.0)))
 
         def med(name):
-            v = res[name][u]
-            v = v[np.isfinite(v)]
-            return float(np.median(v)) if v.size else nan
+            return _finite_median(res[name][u])
 
         res.behind_median_pa = med("behind_pa")
         res.sigma_zz_behind_pa = med("sigma_zz_behind")
@@ -199,6 +193,11 @@ class WaveTracker:
                 "wave_thickness_m": f(r.thickness_median_m), "wave_rise_time_s": f(rise),
                 "wave_speed_mass_balance_m_s": f(us_mass), "wave_sigma_momentum_balance_pa": f(sigma_mom)}
 
+
+
+def _finite_median(v: np.ndarray) -> float:
+    v = v[np.isfinite(v)]
+    return float(np.median(v)) if v.size else math.nan
 
 
 def _longest_run(mask: np.ndarray) -> np.ndarray:
