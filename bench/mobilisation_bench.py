@@ -47,7 +47,7 @@ def measure(run_dir: Path) -> dict:
     edges = run.slice_edges_m
     sl = SimpleNamespace(edges_m=edges, z_centres_m=0.5 * (edges[:-1] + edges[1:]), timesteps=p.step,
                          sigma_zz_pa=p.sigma_zz_pa, wall_normal_pa=p.wall_normal_pa, wall_shear_pa=p.wall_shear_pa)
-    z_p = lid - s["piston_speed_m_s"] * p.step * s["timestep_s"]
+    z_p = run.piston_z_m
     t = window_table(sl, z_p, exclude_piston_m=2 * d, exclude_end_m=2 * d, frames=2)
     ci = bootstrap(t, delta_m=s["delta_m"], mu_w=s["mu_w"], replicates=400)
     parts = error_parts(t, delta_m=s["delta_m"], mu_w=s["mu_w"])

@@ -231,8 +231,13 @@ def test_results_shapes_times_and_csv(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["profiles.csv"]  # no temp file left
     with open(path, newline="") as fh:
         rows = list(csv.reader(fh))
-    assert rows[0] == "step,time_s,z_m,solid_fraction,sigma_zz_pa,sigma_rr_pa,pressure_pa,wall_normal_pa,wall_shear_pa,vz_m_s,count".split(",")
+    assert rows[0] == "step,time_s,z_m,solid_fraction,sigma_zz_pa,sigma_rr_pa,pressure_pa,wall_normal_pa,wall_shear_pa,K,mu_mobilised,vz_m_s,count".split(",")
     assert len(rows) == 1 + 3 * 10
+    # the ratio columns are the ratios of the measured ones, NaN where the denominator is not compressive
+    with np.errstate(invalid="ignore", divide="ignore"):
+        k = np.where(res.sigma_zz_pa > 0, res.wall_normal_pa / res.sigma_zz_pa, np.nan)
+    np.testing.assert_array_equal(res.K, k)
+    assert np.isfinite(res.K).any() and np.isfinite(res.mu_mobilised).any()
     data = np.array(rows[1:], dtype=float)
     np.testing.assert_array_equal(data[:, 0], np.repeat([1000, 2000, 3000], 10))
     np.testing.assert_allclose(data[:, 1], np.repeat([1e-3, 2e-3, 3e-3], 10))

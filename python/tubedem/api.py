@@ -215,6 +215,15 @@ class RunResult:
         return float(self.summary["timestep_s"])
 
     @property
+    def piston_z_m(self) -> np.ndarray:
+        """The piston face at each frame of profiles.csv, m (still from ``piston_held_from_step`` on)."""
+        from tubedem.geometry import piston_face_z_m
+
+        s = self.summary
+        return piston_face_z_m(self.profiles.step, float(s["bed_length_m"]), float(s["piston_speed_m_s"]),
+                               float(s["timestep_s"]), s.get("piston_held_from_step"))
+
+    @property
     def slice_edges_m(self) -> np.ndarray:
         """The slice edges of profiles.csv: ``slices`` equal slices from the end plate to the lid."""
         return np.linspace(0.0, float(self.summary["bed_length_m"]), int(self.summary["slices"]) + 1)

@@ -5,7 +5,8 @@ Hill & Kapila, section 3 (D/4 for a circle, w_x w_y / (2 (w_x + w_y)) for a rect
 docs/theory.md); the DEM side needs the wall geometry to place grains, to find their overlaps with
 the walls and to resolve wall forces into normal and shear parts. Two sections share one
 interface: ``CircularSection`` (a cylinder wall) and ``RectangularSection`` (four plane walls),
-both centred on the z axis. Lengths in m, areas in m^2.
+both centred on the z axis; :func:`piston_face_z_m` places the piston face along it. Lengths in m,
+areas in m^2.
 """
 from __future__ import annotations
 
@@ -195,3 +196,12 @@ class RectangularSection:
 
 
 Section = CircularSection | RectangularSection
+
+
+def piston_face_z_m(steps, lid_z_m: float, speed_m_s: float, dt_s: float, held_from_step: int | None = None):
+    """The piston face at the given steps of the piston stage, m: from ``lid_z_m`` toward the end plate
+    (z = 0) at ``speed_m_s``, standing still from ``held_from_step`` on when the piston was held."""
+    steps = np.asarray(steps, float)
+    if held_from_step is not None:
+        steps = np.minimum(steps, float(held_from_step))
+    return lid_z_m - speed_m_s * steps * dt_s

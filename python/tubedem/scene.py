@@ -106,6 +106,7 @@ SCHEMA: tuple[Key, ...] = (
     Key("piston", "speed_m_s", float, REQUIRED, "Constant piston speed (into the bed, along -z).", "m/s", lo=0, lo_open=True, hi=1e4),
     Key("piston", "stroke_m", float, REQUIRED, "Piston travel during the piston stage (the most, with a target stress).", "m", lo=0, lo_open=True, hi=1e3),
     Key("piston", "target_stress_pa", float, 0.0, "Stop the piston stage once the piston stress exceeds this (0: run the whole stroke).", "Pa", lo=0, hi=1e12),
+    Key("piston", "hold_frames", int, 0, "Once piston.target_stress_pa is reached, hold the piston still there and write this many frames more, one per frame interval, of the bed settling under it (0: no hold). Set output.fit_frames to it to fit the held frames.", lo=0, hi=100000),
 
     Key("numerics", "dt_fraction_rayleigh", float, 0.15, "Time step as a fraction of the Rayleigh time of the smallest grain (above 0.35 refused unless numerics.allow_unsafe_timestep).", lo=0, hi=2.0, lo_open=True),
     Key("numerics", "allow_unsafe_timestep", bool, False, "Run even with a step above 0.35 Rayleigh times or fewer than 10 steps per Hertz collision."),
@@ -412,6 +413,12 @@ def _check_consistency(s: Scene) -> None:
     if s["output.friction_length_fit"] and s["friction.tube_wall"] == 0:
         raise SceneError("scene key output.friction_length_fit = true: the friction length is infinite with "
                          "friction.tube_wall = 0; allowed: friction_length_fit = false, or friction.tube_wall > 0")
+    if s["piston.hold_frames"] > 0 and s["piston.target_stress_pa"] == 0:
+        raise SceneError(f"scene key piston.hold_frames = {s['piston.hold_frames']}: holds the piston at its target "
+                         "load, but piston.target_stress_pa = 0; allowed: hold_frames = 0, or target_stress_pa > 0")
+    if s["piston.hold_frames"] > 0 and s["output.restart_every_frames"] > 0:
+        raise SceneError(f"scene key piston.hold_frames = {s['piston.hold_frames']}: a held stage cannot be resumed "
+                         "from restart files; allowed: hold_frames = 0, or output.restart_every_frames = 0")
     if s["output.slice_width_m"] > 0.5 * s["bed.length_m"]:
         raise SceneError(f"scene key output.slice_width_m = {s['output.slice_width_m']:g}: must be at most half of bed.length_m")
     _check_packing_target(s)

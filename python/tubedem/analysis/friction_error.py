@@ -27,7 +27,7 @@ import numpy as np
 from tubedem.analysis.friction import WindowTable, fit_friction_length, window_table
 
 __all__ = ["WindowTable", "window_table", "estimate", "bootstrap", "correlation_length", "error_parts",
-           "dominant_part", "uniformity", "ESTIMATORS"]
+           "dominant_part", "uniformity", "seed_interval", "ESTIMATORS"]
 
 ESTIMATORS = ("weighted", "median")
 
@@ -159,3 +159,19 @@ def uniformity(table: WindowTable, *, replicates: int = 400, slice_block: int = 
     lo, hi = (float(np.percentile(draws, 2.5)), float(np.percentile(draws, 97.5))) if draws else (math.nan, math.nan)
     return {"x_m": x, "K": k_x, "mu_mobilised": mu_x, "K_slope_per_m": slope(np.arange(x.size)),
             "K_slope_ci95_per_m": (lo, hi)}
+
+
+def seed_interval(values) -> dict[str, float]:
+    """The mean of one quantity over repeated runs (seeds) and its 95% Student-t interval: the
+    interval from seeds, which shrinks as 1/sqrt(runs) where one run's bootstrap interval cannot
+    (its force chains are one realisation). NaN bounds for fewer than two finite values."""
+    from scipy.stats import t as student_t
+
+    v = np.asarray([x for x in values if x is not None and math.isfinite(x)], float)
+    n = v.size
+    mean = float(v.mean()) if n else math.nan
+    if n < 2:
+        return {"mean": mean, "sd": math.nan, "runs": n, "ci95_low": math.nan, "ci95_high": math.nan}
+    sd = float(v.std(ddof=1))
+    h = float(student_t.ppf(0.975, n - 1)) * sd / math.sqrt(n)
+    return {"mean": mean, "sd": sd, "runs": n, "ci95_low": mean - h, "ci95_high": mean + h}

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from tubedem.errors import UserInputError
+from tubedem.geometry import piston_face_z_m
 
 # the summary entries the report reads
 REPORT_KEYS = ("scene", "n_particles", "particle_diameter_m", "tube_diameter_m", "tube_over_particle_diameter",
@@ -73,7 +74,8 @@ def make_plots(run_dir: str | Path, summary: dict | None = None) -> list[Path]:
     nf, ns = len(steps), len(z)
     val = p[col].reshape(nf, ns)
     t = p["time_s"].reshape(nf, ns)[:, 0]
-    zp = summary["bed_length_m"] - summary["piston_speed_m_s"] * t
+    zp = piston_face_z_m(steps, summary["bed_length_m"], summary["piston_speed_m_s"], summary["timestep_s"],
+                         summary.get("piston_held_from_step"))
     l_th = summary.get("friction_length_theory_m")
     out = []
 
@@ -101,6 +103,9 @@ def make_plots(run_dir: str | Path, summary: dict | None = None) -> list[Path]:
     fig.savefig(out[-1], dpi=120)
     plt.close(fig)
 
+    if "K" in p and "fit_frames" in summary:
+        out.append(_plot_ratios(run_dir, summary, p["K"].reshape(nf, ns), p["mu_mobilised"].reshape(nf, ns), zp, z))
+
     fig, ax = plt.subplots(figsize=(6.4, 4.4))
     edges_t = np.concatenate([t, [t[-1] + (t[-1] - t[-2] if nf > 1 else 1.0)]])
     dz = z[1] - z[0] if ns > 1 else 1.0
@@ -119,10 +124,67 @@ def make_plots(run_dir: str | Path, summary: dict | None = None) -> list[Path]:
     return out
 
 
+def _plot_ratios(run_dir: Path, s: dict, k_map, mu_map, zp, z) -> Path:
+    """K(x) and mu_mob(x) over the fit frames (frame means), with the fit's values, mu_w and the slope
+    of K against x: the uniformity and the sliding the theory assumes (Hill & Kapila section 4.2)."""
+    import matplotlib.pyplot as plt
+
+    n = int(s["fit_frames"])
+    x = np.mean(zp[-n:, None] - z[None, :], axis=0)
+    lo, hi = s["fit_x_range_m"]
+    keep = (x >= lo - 1e-12) & (x <= hi + 1e-12)
+    with np.errstate(invalid="ignore"):
+        k_x, mu_x = np.nanmean(k_map[-n:], axis=0), np.nanmean(mu_map[-n:], axis=0)
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(6.4, 5.6), sharex=True)
+    a1.plot(1e3 * x[keep], k_x[keep], "o", ms=3, label="per slice")
+    a1.axhline(s["K"], color="k", lw=1, label=f"K = {s['K']:.3f}, 95% [{s['K_ci95'][0]:.3f}, {s['K_ci95'][1]:.3f}]")
+    slope, (s_lo, s_hi) = s["K_slope_per_m"], s["K_slope_ci95_per_m"]
+    xx = x[keep]
+    if xx.size and np.isfinite(slope):
+        mid = xx.mean()
+        a1.plot(1e3 * xx, np.nanmean(k_x[keep]) + slope * (xx - mid), "--", lw=1,
+                label=f"dK/dx = {1e-3 * slope:+.4f} /mm, 95% [{1e-3 * s_lo:+.4f}, {1e-3 * s_hi:+.4f}]")
+    a1.set_ylabel("K = sigma_n / sigma_zz")
+    a1.legend(fontsize=7)
+    a2.plot(1e3 * x[keep], mu_x[keep], "o", ms=3, label="per slice")
+    a2.axhline(s["mu_mobilised"], color="k", lw=1, label=f"mu_mob = {s['mu_mobilised']:.3f}")
+    a2.axhline(s["mu_w"], color="r", lw=1, ls=":", label=f"mu_w = {s['mu_w']}")
+    a2.set_ylabel("mu_mob = tau_w / sigma_n")
+    a2.set_xlabel("distance from piston x (mm)")
+    a2.legend(fontsize=7)
+    a1.set_title(f"{s['scene']}: wall stress ratios over the last {n} frame(s)", fontsize=9)
+    fig.tight_layout()
+    path = run_dir / "friction_ratios.png"
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+PART_NAMES = {"mobilisation": "mobilisation", "K_non_uniformity": "K non-uniformity", "slab_balance": "slab balance"}
+PART_WORDS = {"mobilisation": "the wall not sliding (mu_mob below mu_w)",
+              "K_non_uniformity": "K varying along the bed", "slab_balance": "the slab balance not closing"}
+
+
+def _error_sentence(s: dict) -> str | None:
+    """One sentence on which part of the error against delta/(mu_w K) dominates."""
+    parts, dom = s.get("friction_error_parts"), s.get("friction_error_dominant")
+    if not parts or dom not in parts:
+        return None
+    others = ", ".join(f"{PART_NAMES[k]} {parts[k]:+.3f}" for k in PART_WORDS if k != dom)
+    return (f"The error against delta/(mu_w K), ln(l_fit/l_theory) = {parts['total']:+.3f}, is mostly "
+            f"{PART_WORDS[dom]} ({parts[dom]:+.3f}; {others}).")
+
+
 def report_markdown(s: dict, plots: list[Path]) -> str:
-    def row(label, key, fmt="{:.4g}", scale=1.0, unit=""):
+    def row(label, key, fmt="{:.4g}", scale=1.0, unit="", ci=None):
         v = s.get(key)
-        return f"| {label} | {fmt.format(scale * v)}{unit} |" if isinstance(v, (int, float)) else None
+        if not isinstance(v, (int, float)):
+            return None
+        text = f"{fmt.format(scale * v)}{unit}"
+        interval = s.get(ci) if ci else None
+        if interval and all(isinstance(b, (int, float)) and np.isfinite(b) for b in interval):
+            text += f", 95% [{fmt.format(scale * interval[0])}, {fmt.format(scale * interval[1])}]"
+        return f"| {label} | {text} |"
 
     sec = s.get("tube_section", {"kind": "circle"})
     shape = ("a circular tube of D" if sec["kind"] == "circle"
@@ -132,10 +194,11 @@ def report_markdown(s: dict, plots: list[Path]) -> str:
             f"{1e3 * s['bed_length_m']:.1f} mm at phi0 = {s['phi0']:.4f}; mu_w = {s['mu_w']}, mu_p = {s['mu_p']}; "
             f"piston {s['piston_speed_m_s']} m/s.")
     rows = [
-        row("lateral stress ratio K (wall normal / axial)", "K", "{:.3f}"),
-        row("mobilised wall friction tau_w / sigma_n", "mu_mobilised", "{:.3f}"),
-        row("friction length, fit (mm)", "friction_length_fit_m", "{:.2f}", 1e3),
-        row("friction length, delta/(mu_w K) (mm)", "friction_length_theory_m", "{:.2f}", 1e3),
+        row("lateral stress ratio K (wall normal / axial)", "K", "{:.3f}", ci="K_ci95"),
+        row("mobilised wall friction tau_w / sigma_n", "mu_mobilised", "{:.3f}", ci="mu_mobilised_ci95"),
+        row("friction length, fit (mm)", "friction_length_fit_m", "{:.2f}", 1e3, ci="friction_length_fit_ci95_m"),
+        row("friction length, delta/(mu_w K) (mm)", "friction_length_theory_m", "{:.2f}", 1e3,
+            ci="friction_length_theory_ci95_m"),
         row("relative error against delta/(mu_w K)", "friction_length_rel_error", "{:+.1%}"),
         row("relative error against delta/(mu_mob K)", "friction_length_mobilised_rel_error", "{:+.1%}"),
         row("bed wave speed at the final load (m/s)", "bed_wave_speed_m_s", "{:.0f}"),
@@ -155,6 +218,7 @@ def report_markdown(s: dict, plots: list[Path]) -> str:
     walls = ", ".join(f"{k} {v:.1f} s" for k, v in s["stage_wall_time_s"].items() if v is not None)
     lines = [f"# tubedem run: {s['scene']}", "", head, "", "| quantity | value |", "|---|---|",
              *[r for r in rows if r], f"| wall time per stage | {walls} |", "",
+             *([_error_sentence(s), ""] if _error_sentence(s) else []),
              "Effects on in the piston stage: " + ", ".join(f"{k} ({v})" for k, v in s.get("effects", {}).items()), ""]
     lines += [f"![{p.stem}]({p.name})\n" for p in plots]
     return "\n".join(lines)

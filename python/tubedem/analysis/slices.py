@@ -39,11 +39,15 @@ __all__ = [
 
 CSV_COLUMNS = (
     "step", "time_s", "z_m", "solid_fraction", "sigma_zz_pa", "sigma_rr_pa", "pressure_pa",
-    "wall_normal_pa", "wall_shear_pa", "vz_m_s", "wall_heat_flux_w_m2", "count",
+    "wall_normal_pa", "wall_shear_pa", "K", "mu_mobilised", "vz_m_s", "wall_heat_flux_w_m2", "count",
 )
 # the columns of a run with the default outputs (the run-directory contract of the walking skeleton)
 DEFAULT_COLUMNS = tuple(c for c in CSV_COLUMNS if c != "wall_heat_flux_w_m2")
 PROFILE_FIELDS = CSV_COLUMNS[3:]      # the per-slice quantities of one frame
+# ratios of the measured ones (Hill & Kapila section 4.2): K = sigma_n / sigma_zz, mu_mob = tau_w / sigma_n,
+# NaN where the denominator is not compressive
+RATIO_FIELDS = {"K": ("wall_normal_pa", "sigma_zz_pa"), "mu_mobilised": ("wall_shear_pa", "wall_normal_pa")}
+MEASURED_FIELDS = tuple(k for k in PROFILE_FIELDS if k not in RATIO_FIELDS)
 
 
 def total_virial_stress(frame: Frame, volume_m3: float, stress: str = "c_stress") -> np.ndarray:
@@ -109,7 +113,9 @@ class SliceAverager(FrameAnalysis):
     * ``wall_normal_pa`` = sum -(F_wall . n) / (P dz_s) and ``wall_shear_pa`` = sum F_wall,z / (P dz_s)
       over grains whose centre is in s (shear positive when the wall pushes grains toward +z);
     * ``vz_m_s``: volume-fraction weighted mean axial velocity (NaN in empty slices);
-    * ``count``: grains with centre in s (slices are [lo, hi), the top one closed).
+    * ``count``: grains with centre in s (slices are [lo, hi), the top one closed);
+    * ``K`` = wall_normal / sigma_zz and ``mu_mobilised`` = wall_shear / wall_normal, the lateral
+      stress ratio and the wall friction mobilised, per slice (NaN where the denominator is not > 0).
 
     Results are (n_frames, n_slices) arrays plus ``timesteps``, ``times`` (s; from the dump's
     TIME item, else step*time_per_step_s, else NaN), ``z_centres_m``, ``edges_m``, ``dz_m``.
@@ -136,7 +142,7 @@ class SliceAverager(FrameAnalysis):
         self._dz = np.diff(self.edges_m)
         self._v_slice = self.section.area_m2 * self._dz
         self._a_wall = self.section.perimeter_m * self._dz
-        self._acc = {k: [] for k in PROFILE_FIELDS}
+        self._acc = {k: [] for k in MEASURED_FIELDS}
         self._steps: list[int] = []
         self._times: list[float] = []
 
@@ -220,6 +226,9 @@ class SliceAverager(FrameAnalysis):
         for k, rows in self._acc.items():
             dtype = np.int64 if k == "count" else np.float64
             res[k] = np.array(rows, dtype=dtype).reshape(len(rows), m)
+        for k, (num, den) in RATIO_FIELDS.items():
+            with np.errstate(invalid="ignore", divide="ignore"):
+                res[k] = np.where(res[den] > 0, res[num] / res[den], np.nan)
         del self._acc
 
 

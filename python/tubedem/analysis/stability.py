@@ -99,7 +99,8 @@ class GrainMaterial:
 class StabilitySetup:
     """The piston stage as the instruments see it, besides its frames and its log.
 
-    The piston face starts at ``lid_z_m`` and moves toward -z at ``piston_speed_m_s``; the log
+    The piston face starts at ``lid_z_m`` and moves toward -z at ``piston_speed_m_s`` (until
+    ``piston_held_from_step``, when the piston was held); the log
     prints a thermo line (with block averages over ``thermo_every`` steps of ``dt_s``) at every
     dumped frame. ``dissipative``: some effect that dissipates energy is on. ``n_initial``: the
     grain count every frame must have (default: that of the first frame).
@@ -115,6 +116,7 @@ class StabilitySetup:
     dissipative: bool = True
     limits: Limits = Limits()
     n_initial: int | None = None
+    piston_held_from_step: int | None = None    # the piston stands still from this step on
 
 
 class Instruments(Results):
@@ -226,7 +228,8 @@ class InstrumentAnalysis(FrameAnalysis):
         st, rows = self.setup, self.results.rows
         t0 = time.perf_counter()
         t = step * st.dt_s
-        zp = st.lid_z_m - st.piston_speed_m_s * t
+        moving = step if st.piston_held_from_step is None else min(step, st.piston_held_from_step)
+        zp = st.lid_z_m - st.piston_speed_m_s * moving * st.dt_s
         x, y, z, r = frame["x"], frame["y"], frame["z"], frame["radius"]
         nonfinite = int(sum(int((~np.isfinite(a)).sum()) for a in frame.columns.values()))
         with np.errstate(invalid="ignore"):

@@ -58,6 +58,7 @@ VAR_DOCS = {
     "target_force": "N, the piston stage stops once the piston force exceeds it",
     "max_chunks": "chunks of steps before giving up",
     "max_checks": "target-force checks, one per thermo_every steps, before giving up",
+    "hold_steps": "steps the piston is held still once the target force is reached",
     "restart_every": "steps between restart files",
     "thermo_every": "steps between thermo lines",
     "skin": "m, neighbour-list skin",
@@ -107,6 +108,9 @@ def profile_columns(on: dict) -> list[str]:
     for e in EFFECTS:
         if e.name in on:
             cols += e.profile_columns
+    if "sigma_zz_pa" in cols and "wall_normal_pa" in cols:      # the per-slice K and mu_mob
+        at = cols.index("wall_shear_pa") + 1
+        cols[at:at] = ["K", "mu_mobilised"]
     return cols + ["count"]
 
 
@@ -204,7 +208,10 @@ def render_stage(scene: Scene, stage: str, values: dict, restart_file: str | Non
         fmt = " ".join("%d" if c in ("id", "type") else "%.17g" for c in cols)
         body += [f"dump frames all custom ${{dump_every}} ${{out_dir}}/dumps/dump.*.txt {' '.join(cols)}",
                  f'dump_modify frames sort id format "{fmt}"', *_includes(on, ["vtk", "restart_files"]), ""]
-        if "target_force" in values:
+        if "hold_steps" in values:
+            # held frames fall on the frame interval: the stop itself needs no frame of its own
+            body += ["include inputs/inc.target", "include inputs/inc.hold"]
+        elif "target_force" in values:
             # a stop between two frames writes its own frame (run 0 tallies the per-atom stress)
             body += ["include inputs/inc.target",
                      'if "${off_frame} == 0" then "jump SELF piston_end"',

@@ -147,6 +147,9 @@ def piston_values(scene: Scene, radius_min_m: float, radius_max_m: float, start_
         values["target_force"] = s.piston.target_stress_pa * s.section.area_m2
         values["max_checks"] = max(1, steps // thermo - start_step // thermo)
         del values["steps"]
+        if s.piston.hold_frames > 0:
+            values["hold_steps"] = every * s.piston.hold_frames
+            steps += values["hold_steps"]
     return values, steps, every
 
 

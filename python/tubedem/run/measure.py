@@ -18,7 +18,8 @@ import numpy as np
 
 from tubedem import __version__
 from tubedem.analysis.base import run_analyses
-from tubedem.analysis.friction import fit_slices
+from tubedem.analysis.friction import fit_slices, window_table
+from tubedem.analysis.friction_error import bootstrap, dominant_part, error_parts, uniformity
 from tubedem.analysis.slices import SliceAverager, write_profiles_csv
 from tubedem.analysis.stability import GrainMaterial, InstrumentAnalysis, Instruments, Limits, StabilitySetup, thermo_rows
 from tubedem.engines.effects import active_effects
@@ -29,6 +30,10 @@ from tubedem.run.probe import REPLAY_STAGES, Replay
 from tubedem.run.results import BedResult, PistonResult
 from tubedem.scene import Scene
 from tubedem.timestep import step_fractions
+
+# summary.json's 95% intervals of the friction-length fit -> the bootstrap's names
+CI_KEYS = {"friction_length_fit_ci95_m": "friction_length_fit_m", "friction_length_theory_ci95_m": "friction_length_theory_m",
+           "K_ci95": "K", "mu_mobilised_ci95": "mu_mobilised"}
 
 # the effects that dissipate energy: with none on, the energy budget must close by itself
 DISSIPATIVE_EFFECTS = ("damping", "grain_friction", "tube_wall_friction", "piston_friction", "end_plate_friction",
@@ -70,10 +75,10 @@ class Measurements:
                      *(a for a in (slicer, instruments) if a is not None))
         res = slicer.results
         write_profiles_csv(res, self.out / "profiles.csv", time_per_step_s=self.bed.dt_s, columns=profile_columns(on))
-        z_p = lid - s.piston.speed_m_s * res.timesteps * self.bed.dt_s
+        z_p = self.piston.face_z_m(res.timesteps, lid, s.piston.speed_m_s, self.bed.dt_s)
         extra = {}
         if output.friction_length_fit and not self.piston.engine_error:
-            extra.update(self._fit(res, z_p).as_dict())
+            extra.update(self._fit(res, z_p))
         if output.wave_tracking:
             extra.update(self._waves(res, z_p))
         if "wall_heating" in on:
@@ -94,12 +99,30 @@ class Measurements:
         write_text_atomic(self.out / "summary.json", json.dumps(self.summary, indent=2) + "\n")
         return self.summary
 
-    def _fit(self, res, z_p):
-        """The friction-length fit (Hill & Kapila section 4.2) over the last output.fit_frames frames."""
+    def _fit(self, res, z_p) -> dict:
+        """The friction-length fit (Hill & Kapila section 4.2) over the last output.fit_frames frames,
+        with the 95% intervals of l, K and mu_mob, the parts of its error and the slope of K(x)
+        (analysis/friction_error.py)."""
         out, d = self.scene.output, self._mean_diameter_m
-        return fit_slices(res, z_p, exclude_piston_m=out.fit_exclude_piston_m or 2.0 * d,
-                          exclude_end_m=out.fit_exclude_end_m or 2.0 * d, frames=out.fit_frames,
-                          delta_m=self.section.delta_m, mu_w=self.scene.friction.tube_wall)
+        window = {"exclude_piston_m": out.fit_exclude_piston_m or 2.0 * d,
+                  "exclude_end_m": out.fit_exclude_end_m or 2.0 * d, "frames": out.fit_frames}
+        theory = {"delta_m": self.section.delta_m, "mu_w": self.scene.friction.tube_wall}
+        fit = {**fit_slices(res, z_p, **window, **theory).as_dict(), "fit_frames": min(out.fit_frames, len(z_p))}
+        table = window_table(res, z_p, **window)
+        try:
+            ci = bootstrap(table, **theory)
+        except ValueError as exc:            # too few loaded slices for a bootstrap: no interval
+            fit["friction_fit_ci_note"] = str(exc)
+            ci = {k: (math.nan, math.nan) for k in CI_KEYS.values()}
+        for name, key in CI_KEYS.items():
+            fit[name] = list(ci[key])
+        parts = error_parts(table, **theory)
+        fit["friction_error_parts"] = parts
+        fit["friction_error_dominant"] = dominant_part(parts)
+        u = uniformity(table)
+        fit["K_slope_per_m"] = u["K_slope_per_m"]
+        fit["K_slope_ci95_per_m"] = list(u["K_slope_ci95_per_m"])
+        return fit
 
     def _waves(self, res, z_p) -> dict:
         """Front tracking and Us (waves.py): waves.csv, wave_front.png and the summary entries."""
@@ -125,7 +148,7 @@ class Measurements:
             dissipative=any(k in on for k in DISSIPATIVE_EFFECTS),
             limits=Limits(num.max_energy_residual, num.max_momentum_residual, num.max_overlap_over_radius,
                           num.max_contact_step),
-            n_initial=self.bed.n_particles)
+            n_initial=self.bed.n_particles, piston_held_from_step=self.piston.held_from_step)
 
     def _stability(self, inst: Instruments, setup: StabilitySetup) -> dict:
         """instruments.csv and the summary's stability entry."""
@@ -189,6 +212,9 @@ class Measurements:
         step, f_pist = thermo_rows(self.piston.log, "F_pist")
         step = step.astype(float)
         sigma_p = f_pist / self.section.area_m2
+        if self.piston.held_from_step is not None:     # the stroke: the rows before the hold
+            keep = step <= self.piston.held_from_step
+            step, sigma_p = step[keep], sigma_p[keep]
         travel = step * self.bed.dt_s * u_p
         length = self.bed.lid_z_m - travel
         last = travel >= 0.75 * travel[-1]
@@ -234,6 +260,7 @@ class Measurements:
             "tube_over_particle_diameter": 4.0 * self.section.delta_m / (2 * r),
             "piston_speed_m_s": piston.speed_m_s,
             "piston_stroke_m": piston.stroke_m,
+            "piston_held_from_step": self.piston.held_from_step,
             "youngs_modulus_pa": m.youngs_modulus_pa,
             "poisson_ratio": m.poisson_ratio,
             "density_kg_m3": m.density_kg_m3,

@@ -11,6 +11,8 @@ crashed, another ERROR, a restart file it cannot read) is an :class:`~tubedem.er
 """
 from __future__ import annotations
 
+import re
+
 from tubedem.engines.effects import active_effects
 from tubedem.engines.stages import piston_values
 from tubedem.engines.stl import write_piston
@@ -48,7 +50,16 @@ def piston(ctx: RunContext, bed: BedResult, start: Restart | None = None) -> Pis
     if start is not None:
         log = _continued(read_log(out / "logs" / "log.piston"), log, step)
         ctx.steps["piston"] = int(log.column("Step").max())
-    return PistonResult(log.without_empty_runs(), steps, values["thermo_every"], error)
+    held = None
+    if "hold_steps" in values:
+        text = (out / "logs" / f"log.{name}").read_text(encoding="utf-8", errors="replace")
+        hit = _HELD_RE.search(text)
+        held = int(hit.group(1)) if hit else None
+    return PistonResult(log.without_empty_runs(), steps, values["thermo_every"], error, held)
+
+
+# printed by inputs/inc.hold
+_HELD_RE = re.compile(r"^tubedem: piston held from step (\d+)", re.M)
 
 
 def _continued(before: Log, after: Log, step: int) -> Log:

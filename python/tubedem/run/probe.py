@@ -112,12 +112,15 @@ def replay_window(scene: Scene, run_dir: str | Path, bed: BedResult, piston: Pis
     rs = replay_scene(s, **(overrides or {}))
     stl = f"inputs/{name}.stl"
     values, _, _ = piston_values(rs, r_min, r_max, start, stl)
-    for key in ("target_force", "max_checks"):
+    for key in ("target_force", "max_checks", "hold_steps"):
         values.pop(key, None)
+    if piston.held_from_step is not None:       # the replay goes on holding the piston
+        values["piston_speed"] = 0.0
     # a dump interval of the last step itself: the one frame written is the last
     values.update(dt=step_factor * bed.dt_s, steps=steps, dump_every=start + steps, out_dir=name)
     (out / name / "dumps").mkdir(parents=True, exist_ok=True)
-    write_piston(out / stl, bed.lid_z_m - s.piston.speed_m_s * start * bed.dt_s, s.section.half_extent_m)
+    write_piston(out / stl, float(piston.face_z_m(start, bed.lid_z_m, s.piston.speed_m_s, bed.dt_s)),
+                 s.section.half_extent_m)
     script = render_stage(rs, "piston", values, str(end_restart(out, piston).relative_to(out)))
     t0 = time.perf_counter()
     result = (launch or _default_launch(out))(Stage(name, f"in.{name}", total_steps=steps, script_text=script),
@@ -146,7 +149,7 @@ def step_halving_replay(scene: Scene, run_dir: str | Path, bed: BedResult, pisto
         replay.engine_error = failed[0]
     else:
         t0 = time.perf_counter()
-        face = bed.lid_z_m - s.piston.speed_m_s * full.end_step * bed.dt_s     # the bed at the window's end
+        face = float(piston.face_z_m(full.end_step, bed.lid_z_m, s.piston.speed_m_s, bed.dt_s))  # at the window's end
         edges = np.linspace(0.0, face, max(1, int(round(face / s.slice_width_m))) + 1)
         replay.comparison = compare_replay(full.result.log, half.result.log, full.start_step, full.end_step,
                                            half.end_step, read_dump(full.frame_file)[-1],

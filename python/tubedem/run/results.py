@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from tubedem.geometry import piston_face_z_m
 from tubedem.io.logs import Log
 
 
@@ -35,3 +36,8 @@ class PistonResult:
     planned_steps: int
     thermo_every: int
     engine_error: str | None = None     # LIGGGHTS stopped early: the instruments assess what it wrote
+    held_from_step: int | None = None   # the step the piston stopped at, when it was held (piston.hold_frames)
+
+    def face_z_m(self, steps, lid_z_m: float, speed_m_s: float, dt_s: float) -> np.ndarray:
+        """The piston face at the given steps, m (:func:`tubedem.geometry.piston_face_z_m`)."""
+        return piston_face_z_m(steps, lid_z_m, speed_m_s, dt_s, self.held_from_step)

@@ -21,6 +21,7 @@ import numpy as np
 from scipy.optimize import curve_fit
 
 from tubedem.errors import UserInputError
+from tubedem.geometry import piston_face_z_m
 from tubedem.io.atomic import write_text_atomic
 
 __all__ = ["run_points", "measure_law", "write_law", "read_law_table", "hill_kapila", "jammed_exponential"]
@@ -44,7 +45,7 @@ def run_points(run, exclude_d: float = 2.0) -> dict[str, np.ndarray]:
             raise UserInputError(f"run directory {run.path}: profiles.csv has no {col} column "
                                  f"(allowed: a run with output.stress_profiles = true)")
     d, lid = s["particle_diameter_m"], s["bed_length_m"]
-    z_p = lid - s["piston_speed_m_s"] * prof.step * s["timestep_s"]
+    z_p = piston_face_z_m(prof.step, lid, s["piston_speed_m_s"], s["timestep_s"], s.get("piston_held_from_step"))
     z = prof.z_m
     rows = []
     for k in range(len(prof.step)):

@@ -27,6 +27,7 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from tubedem.analysis.friction_error import seed_interval
 from tubedem.errors import SceneError, UserInputError
 from tubedem.io.atomic import write_text_atomic
 from tubedem.scene import SCHEMA, from_dict
@@ -160,6 +161,12 @@ def stop_running(grace_s: float = 30.0) -> None:
             proc.kill()
 
 
+# the quantities seeds.csv gives with their interval over seeds
+SEED_QUANTITIES = ("friction_length_fit_m", "friction_length_theory_m", "friction_length_rel_error",
+                   "friction_length_mobilised_rel_error", "K", "mu_mobilised", "phi0", "wave_speed_m_s",
+                   "wave_sigma_zz_behind_pa", "wave_solid_fraction_behind", "piston_force_final_n")
+
+
 @dataclass
 class Sweep:
     """The points of a sweep and where they run; ``run(executor)`` runs them and writes sweep.csv."""
@@ -206,5 +213,28 @@ class Sweep:
                         "" if math.isnan(p.wall_s) else f"{p.wall_s:.3f}", p.error,
                         *("" if p.summary.get(k) is None else repr(p.summary[k]) for k in numbers)])
         path = self.out / "sweep.csv"
+        write_text_atomic(path, buf.getvalue())
+        self.write_seed_csv()
+        return path
+
+    def write_seed_csv(self) -> Path:
+        """seeds.csv: per grid point, the mean over its finished seeds of each headline quantity with
+        the standard deviation and the 95% Student-t interval of the mean."""
+        keys = list(self.points[0].values) if self.points else []
+        groups: dict[tuple, list[SweepPoint]] = {}
+        for p in self.points:
+            groups.setdefault(tuple(repr(p.values[k]) for k in keys), []).append(p)
+        present = [q for q in SEED_QUANTITIES if any(isinstance(p.summary.get(q), (int, float)) for p in self.points)]
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow([*keys, "runs", *(f"{q}_{s}" for q in present for s in ("mean", "sd", "ci95_low", "ci95_high"))])
+        for pts in groups.values():
+            done = [p for p in pts if p.status in ("done", "skipped")]
+            row = [*(pts[0].values[k] for k in keys), len(done)]
+            for q in present:
+                st = seed_interval([p.summary.get(q) for p in done if isinstance(p.summary.get(q), (int, float))])
+                row += ["" if math.isnan(st[s]) else repr(st[s]) for s in ("mean", "sd", "ci95_low", "ci95_high")]
+            w.writerow(row)
+        path = self.out / "seeds.csv"
         write_text_atomic(path, buf.getvalue())
         return path
