@@ -62,6 +62,15 @@ def smooth_min(mu_w, mu_sat, n):
     return mu_w / (1.0 + (mu_w / mu_sat) ** n) ** (1.0 / n)
 
 
+def fit_mu_eff(rows: list[dict]):
+    """(mu_sat, n), their standard errors and the residuals of :func:`smooth_min` fitted to the mu_w family."""
+    fam = [r for r in rows if r["family"] == "mu_w"]
+    x = np.array([r["mu_w"] for r in fam])
+    y = np.array([r["mu_mob"] for r in fam])
+    (mu_sat, n), cov = curve_fit(smooth_min, x, y, p0=(0.4, 4.0), bounds=([0.01, 0.5], [5.0, 50.0]))
+    return (float(mu_sat), float(n)), np.sqrt(np.diag(cov)), y - smooth_min(x, mu_sat, n)
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=3)
@@ -92,10 +101,7 @@ def write_report(rows: list[dict], wall: float, seeds: int) -> None:
 
     fam = [r for r in rows if r["family"] == "mu_w"]
     x = np.array([r["mu_w"] for r in fam])
-    y = np.array([r["mu_mob"] for r in fam])
-    (mu_sat, n), cov = curve_fit(smooth_min, x, y, p0=(0.4, 4.0), bounds=([0.01, 0.5], [5.0, 50.0]))
-    err = np.sqrt(np.diag(cov))
-    resid = y - smooth_min(x, mu_sat, n)
+    (mu_sat, n), err, resid = fit_mu_eff(rows)
 
     def inside(r, mu):
         l = r["l_theory"] * r["mu_w"] / mu            # delta/(mu K), with the run's K

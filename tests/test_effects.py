@@ -63,6 +63,22 @@ def test_the_target_stop_writes_the_last_frame_with_the_frame_columns():
     assert ["run", "0", "post", "no"] in s.named("run")
 
 
+def test_a_hold_stops_the_piston_by_its_velocity_variable_and_writes_frames_on_the_interval():
+    s = rendered(scene(piston__hold_frames=3))
+    held = Script((ROOT / "inputs" / "inc.hold").read_text())
+    assert s.variable("hold_steps") == str(3 * int(s.variable("dump_every")))
+    assert "last" not in [d[1] for d in s.named("dump")]            # the held frames are on the interval
+    assert ["next", "piston_moving"] in s.named("next")                # inc.hold, included
+    assert ["run", s.variable("hold_steps"), "pre", "no", "post", "no"] in s.named("run")
+    assert ["next", "piston_moving"] in held.named("next")
+    assert held.named("run")[0][2:] == ["pre", "no", "post", "no"]     # no setup: the mesh force is not re-applied
+    piston = Script((ROOT / "inputs" / "inc.piston").read_text())
+    assert piston.fix("movepiston")[4:] == ["mesh", "piston", "linear/variable", "v_piston_v0", "v_piston_v0",
+                                            "v_piston_vz"]
+    # without a hold the stop writes its own last frame, as before
+    assert "last" in [d[1] for d in rendered(scene()).named("dump")]
+
+
 def test_stability_instruments_add_budget_and_timestep_check():
     s = rendered(scene())
     assert {"check/timestep/gran", "ave/time"} <= s.fix_styles()

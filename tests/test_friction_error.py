@@ -102,3 +102,19 @@ def test_a_window_without_slices_is_refused():
     empty = WindowTable(*(np.full_like(a, np.nan) for a in (t.x_m, t.sigma_zz_pa, t.wall_normal_pa, t.wall_shear_pa)))
     with pytest.raises(ValueError):
         bootstrap(empty, delta_m=DELTA, mu_w=MU, replicates=10)
+
+
+def test_the_interval_over_seeds_is_the_student_t_interval_of_the_mean():
+    from tubedem.analysis.friction_error import seed_interval
+
+    st = seed_interval([1.0, 2.0, 3.0, None, float("nan")])
+    assert st["runs"] == 3 and st["mean"] == 2.0 and st["sd"] == 1.0
+    # t(0.975, 2) = 4.303: half-width 4.303 * 1 / sqrt(3)
+    assert st["ci95_high"] - st["mean"] == pytest.approx(4.302653 / 3 ** 0.5, rel=1e-6)
+    one = seed_interval([5.0])
+    assert one["mean"] == 5.0 and math.isnan(one["ci95_low"])
+    # the interval over seeds shrinks as 1/sqrt(runs)
+    rng = np.random.default_rng(1)
+    w = {n: np.mean([np.ptp([seed_interval(rng.normal(0, 1, n))[k] for k in ("ci95_low", "ci95_high")])
+                     for _ in range(400)]) for n in (4, 16)}
+    assert w[4] / w[16] == pytest.approx(2.0 * 3.182 / 2.131 * (0.921 / 0.983), rel=0.08)

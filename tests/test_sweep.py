@@ -88,6 +88,11 @@ def test_sweep_runs_resumes_and_writes_one_row_per_run(scene_file, fake, tmp_pat
     assert float(by[(0.2, 15486863)]["wave_speed_m_s"]) == pytest.approx(300 + 1.4 * 0.2)
     assert by[(0.3, 15485863)]["status"] == "failed" and by[(0.3, 15485863)]["error"] == "tubedem: boom"
     assert all((out / r["run_dir"]).is_dir() for r in rows)
+    # seeds.csv: one row per value, the mean over its finished seeds (the fake's Us is seed-independent)
+    seeds = {float(r["piston.speed_m_s"]): r for r in read_csv(out / "seeds.csv")}
+    assert [int(seeds[u]["runs"]) for u in (0.1, 0.2, 0.3)] == [2, 2, 0]
+    assert float(seeds[0.2]["wave_speed_m_s_mean"]) == pytest.approx(300.28)
+    assert float(seeds[0.2]["wave_speed_m_s_sd"]) == 0.0 and seeds[0.3]["wave_speed_m_s_mean"] == ""
     # again: the finished runs are not run again, the failed ones are
     pts = plan(scene_file, {"piston.speed_m_s": [0.1, 0.2, 0.3]}, seeds=2)
     Sweep(pts, out, command=fake).run(jobs=2)
