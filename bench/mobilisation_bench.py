@@ -4,11 +4,12 @@ resistance, D/d and the section, and an effective wall friction mu_eff fitted to
 
 Each family varies one key around bench/scenes/mobilisation_base.toml (a quasi-static ram pressing,
 Hill & Kapila section 4.2), for --seeds packing seeds, through the sweep machinery
-(tubedem.study.sweep). Per run: mu_mob, K and the friction length with their 95% block-bootstrap
-intervals (tubedem.analysis.friction_error) and the error against delta/(mu_w K) split into its
-parts. Writes bench/MOBILISATION.md (tables) and bench/figures/mobilisation.png.
+(tubedem.study.sweep), the piston held at the target load for --hold frames and the fit over them.
+Per run: mu_mob, K and the friction length with their 95% block-bootstrap intervals
+(tubedem.analysis.friction_error) and the error against delta/(mu_w K) split into its parts.
+Writes bench/MOBILISATION.md (tables), bench/mobilisation.json and bench/figures/mobilisation.png.
 
-Usage: .venv/bin/python bench/mobilisation_bench.py [--seeds 3] [--jobs 2] [--out results/mobilisation]
+Usage: .venv/bin/python bench/mobilisation_bench.py [--seeds 3] [--jobs 2] [--hold 4] [--out DIR]
 """
 from __future__ import annotations
 
@@ -48,7 +49,7 @@ def measure(run_dir: Path) -> dict:
     sl = SimpleNamespace(edges_m=edges, z_centres_m=0.5 * (edges[:-1] + edges[1:]), timesteps=p.step,
                          sigma_zz_pa=p.sigma_zz_pa, wall_normal_pa=p.wall_normal_pa, wall_shear_pa=p.wall_shear_pa)
     z_p = run.piston_z_m
-    t = window_table(sl, z_p, exclude_piston_m=2 * d, exclude_end_m=2 * d, frames=2)
+    t = window_table(sl, z_p, exclude_piston_m=2 * d, exclude_end_m=2 * d, frames=int(s.get("fit_frames", 2)))
     ci = bootstrap(t, delta_m=s["delta_m"], mu_w=s["mu_w"], replicates=400)
     parts = error_parts(t, delta_m=s["delta_m"], mu_w=s["mu_w"])
     return {"mu_w": s["mu_w"], "mu_p": s["mu_p"], "D_over_d": s["tube_over_particle_diameter"],
@@ -75,13 +76,17 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--jobs", type=int, default=2)
-    ap.add_argument("--out", default=str(ROOT / "results" / "mobilisation"))
+    ap.add_argument("--hold", type=int, default=4, help="frames the piston is held at the target load and "
+                    "fitted (0: the last 2 frames of the moving stroke, as before the hold existed)")
+    ap.add_argument("--out", default=None, help="default results/mobilisation_held, or results/mobilisation without a hold")
     args = ap.parse_args()
+    args.out = args.out or str(ROOT / "results" / ("mobilisation_held" if args.hold else "mobilisation"))
+    hold = {"piston.hold_frames": [args.hold], "output.fit_frames": [args.hold]} if args.hold else {}
     t0 = time.perf_counter()
     rows = []
     for label, grid in FAMILIES.items():
         out = Path(args.out) / label.replace(" ", "_").replace("/", "")
-        points = plan(BASE, grid, args.seeds)
+        points = plan(BASE, {**grid, **hold}, args.seeds)
         done = Sweep(points, out).run(jobs=args.jobs, echo=lambda m: print(m, file=sys.stderr))
         for p in done:
             if p.status in ("done", "skipped"):
@@ -90,11 +95,11 @@ def main() -> int:
                 print(f"{label} {p.label}: {p.status} {p.error}", file=sys.stderr)
     wall = time.perf_counter() - t0
     (ROOT / "bench" / "mobilisation.json").write_text(json.dumps({"rows": rows, "wall_s": wall}, indent=1) + "\n")
-    write_report(rows, wall, args.seeds)
+    write_report(rows, wall, args.seeds, args.hold)
     return 0
 
 
-def write_report(rows: list[dict], wall: float, seeds: int) -> None:
+def write_report(rows: list[dict], wall: float, seeds: int, hold: int) -> None:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -113,8 +118,10 @@ def write_report(rows: list[dict], wall: float, seeds: int) -> None:
              f"Measured by `bench/mobilisation_bench.py` ({len(rows)} runs, {seeds} seeds a point, "
              f"{wall / 60:.0f} min of this run of the script, finished runs reused), around `bench/scenes/mobilisation_base.toml`: glass "
              "beads (E = 6.3 GPa), d = 1 mm, D = 8 d, 24 d long, phi0 = 0.55, mu_p = 0.5, piston at 0.1 m/s "
-             "to 1 MPa. Intervals are 95% block-bootstrap intervals of one run (slices and frames of the fit "
-             "window); `parts` split ln(l_fit/l_theory) into mobilisation + K non-uniformity + slab balance.", "",
+             "to 1 MPa, " + (f"then held there for {hold} frames, the fit over the held frames. " if hold else
+             "the fit over the last 2 frames of the stroke. ") + "Intervals are 95% block-bootstrap intervals of one "
+             "run (slices and frames of the fit window); `parts` split ln(l_fit/l_theory) into mobilisation + K "
+             "non-uniformity + slab balance.", "",
              "| family | mu_w | mu_p | D/d | section | mu_mob/mu_w | mu_mob (95%) | K (95%) | l_fit/l_theory - 1 | dominant part |",
              "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:

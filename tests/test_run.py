@@ -11,6 +11,7 @@ import pytest
 from tubedem.io.dumps import read_dump
 from tubedem.packing.shrink import max_overlap_over_radius
 from tubedem.io.datafile import read_data
+from conftest import run_cli
 
 pytestmark = pytest.mark.liggghts
 
@@ -72,7 +73,7 @@ def test_run_directory_contract(small_run):
     with open(out / "profiles.csv") as fh:
         rows = list(csv.DictReader(fh))
     assert list(rows[0]) == ["step", "time_s", "z_m", "solid_fraction", "sigma_zz_pa", "sigma_rr_pa",
-                             "pressure_pa", "wall_normal_pa", "wall_shear_pa", "vz_m_s", "count"]
+                             "pressure_pa", "wall_normal_pa", "wall_shear_pa", "K", "mu_mobilised", "vz_m_s", "count"]
     assert len(rows) == summary["frames"] * summary["slices"]
     last = [r for r in rows if int(r["step"]) == max(int(r["step"]) for r in rows)]
     assert sum(int(r["count"]) for r in last) == summary["n_particles"]
@@ -102,3 +103,23 @@ def test_failed_run_leaves_no_summary(small_scene_file, tmp_path):
     assert "pour.max_time_s" in proc.stderr and "Traceback" not in proc.stderr
     assert not (out / "summary.json").exists()
     assert (out / "FAILED").read_text().startswith("PackingError: scene key pour.max_time_s")
+
+
+def test_binary_frames_give_the_same_analysis_bit_for_bit(small_run, small_scene_file, tmp_path):
+    """output.dump_format = 'binary': LIGGGHTS writes dump.<step>.bin (8-byte doubles, no text) and the
+    same scene's profiles and fit are those of the text frames, byte for byte."""
+    out, summary, _ = small_run
+    scene = tmp_path / "small_bin.toml"
+    scene.write_text(small_scene_file.read_text().replace("fit_frames = 2", 'fit_frames = 2\ndump_format = "binary"'))
+    proc = run_cli("run", scene, "--out", tmp_path / "run", "--quiet")
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    b = tmp_path / "run"
+    assert sorted(p.suffix for p in (b / "dumps").iterdir()) == [".bin"] * summary["frames"] + [".txt"]  # + columns.txt
+    assert (b / "profiles.csv").read_bytes() == (out / "profiles.csv").read_bytes()
+    binary = json.loads((b / "summary.json").read_text())
+    for key in ("friction_length_fit_m", "K", "mu_mobilised", "friction_length_fit_ci95_m"):
+        assert binary[key] == summary[key], key
+    assert binary["stability"]["max_overlap_over_radius"] == summary["stability"]["max_overlap_over_radius"]
+    text_bytes = sum(p.stat().st_size for p in (out / "dumps").iterdir())
+    bin_bytes = sum(p.stat().st_size for p in (b / "dumps").iterdir())
+    assert bin_bytes < 0.6 * text_bytes           # 8 bytes a value against about 20 characters

@@ -127,6 +127,7 @@ SCHEMA: tuple[Key, ...] = (
     Key("output", "stability_checks", bool, True, "Energy budget, momentum balance, containment, overlap and contact-step instruments (instruments.csv, summary.json stability)."),
     Key("output", "step_halving_replay", bool, False, "After the stroke, run one frame more from a restart file at the time step and at half of it and compare the piston force and axial stress profile (two LIGGGHTS runs, three frames of steps; needs output.stability_checks)."),
     Key("output", "restart_every_frames", int, 0, "Write a LIGGGHTS restart file every this many frames of the piston stage, for --resume (0: none).", lo=0, hi=100000),
+    Key("output", "dump_format", str, "text", "Format of the piston stage's frames: 'text' (LAMMPS custom text, 17 digits a value) or 'binary' (LAMMPS binary dumps dump.<step>.bin, 8 bytes a value, read without a text parse; their column names in dumps/columns.txt). Both give the same analysis bit for bit.", choices=("text", "binary")),
     Key("output", "frames", int, 20, "Number of dumped frames of the piston stage (evenly spaced, plus the first).", lo=1, hi=100000),
     Key("output", "slice_width_m", float, 0.0, "Width of the averaging slices along z (0: one particle diameter).", "m", lo=0, analysis_only=True),
     Key("output", "fit_exclude_piston_m", float, 0.0, "Length next to the piston left out of the friction-length fit (0: two diameters).", "m", lo=0, analysis_only=True),

@@ -15,6 +15,7 @@ from pathlib import Path
 from tubedem.engines.effects import BY_NAME, EFFECTS, active_effects
 from tubedem.engines.tube import TUBES, tube_commands
 from tubedem.errors import SceneError
+from tubedem.io.dumps import COLUMNS_FILE
 from tubedem.scene import Scene
 
 VAR_DOCS = {
@@ -101,6 +102,18 @@ def dump_columns(on: dict, section_kind: str = "circle") -> list[str]:
             own = TUBES[section_kind].wall_force_columns if name == "wall_forces" else None
             cols += own or BY_NAME[name].dump_columns
     return cols
+
+
+def frame_suffix(scene: Scene) -> str:
+    """The file suffix of the piston stage's frames: ``bin`` for output.dump_format = 'binary', else ``txt``."""
+    return "bin" if scene.output.dump_format == "binary" else "txt"
+
+
+def write_frame_columns(scene: Scene, directory) -> None:
+    """columns.txt beside binary frames (they carry no column names); nothing for text frames."""
+    if frame_suffix(scene) == "bin":
+        on = active_effects(scene, "piston")
+        (Path(directory) / COLUMNS_FILE).write_text(" ".join(dump_columns(on, scene.section.kind)) + "\n")
 
 
 def profile_columns(on: dict) -> list[str]:
@@ -204,10 +217,13 @@ def render_stage(scene: Scene, stage: str, values: dict, restart_file: str | Non
                  'format "%d %d %.17g %.17g %.17g %.17g %.17g %.17g %.17g"']
     else:
         cols = dump_columns(on, scene.section.kind)
-        # full double precision: overlaps of stiff grains are 1e-7 of their positions
+        ext = frame_suffix(scene)
+        # full double precision: overlaps of stiff grains are 1e-7 of their positions (a binary dump
+        # writes the doubles themselves, and takes no format)
         fmt = " ".join("%d" if c in ("id", "type") else "%.17g" for c in cols)
-        body += [f"dump frames all custom ${{dump_every}} ${{out_dir}}/dumps/dump.*.txt {' '.join(cols)}",
-                 f'dump_modify frames sort id format "{fmt}"', *_includes(on, ["vtk", "restart_files"]), ""]
+        modify = "sort id" if ext == "bin" else f'sort id format "{fmt}"'
+        body += [f"dump frames all custom ${{dump_every}} ${{out_dir}}/dumps/dump.*.{ext} {' '.join(cols)}",
+                 f"dump_modify frames {modify}", *_includes(on, ["vtk", "restart_files"]), ""]
         if "hold_steps" in values:
             # held frames fall on the frame interval: the stop itself needs no frame of its own
             body += ["include inputs/inc.target", "include inputs/inc.hold"]
@@ -216,8 +232,8 @@ def render_stage(scene: Scene, stage: str, values: dict, restart_file: str | Non
             body += ["include inputs/inc.target",
                      'if "${off_frame} == 0" then "jump SELF piston_end"',
                      "undump frames",
-                     f"dump last all custom 1 ${{out_dir}}/dumps/dump.*.txt {' '.join(cols)}",
-                     f'dump_modify last sort id format "{fmt}"',
+                     f"dump last all custom 1 ${{out_dir}}/dumps/dump.*.{ext} {' '.join(cols)}",
+                     f"dump_modify last {modify}",
                      "run 0 post no",
                      "label piston_end"]
         else:

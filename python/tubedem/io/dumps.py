@@ -27,9 +27,10 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["DumpError", "Frame", "read_dump", "iter_dumps", "COLUMNS_FILE"]
+__all__ = ["DumpError", "Frame", "read_dump", "iter_dumps", "frame_files", "COLUMNS_FILE", "FRAME_SUFFIXES"]
 
 COLUMNS_FILE = "columns.txt"          # the column names of the binary dumps in a directory, one line
+FRAME_SUFFIXES = (".txt", ".bin")     # dump.<step>.txt (text) and dump.<step>.bin (binary) frames
 
 PathLike = str | os.PathLike
 
@@ -330,3 +331,14 @@ def iter_dumps(paths_or_glob: PathLike | Iterable[PathLike], lazy: bool = True,
         frame = heapq.heappop(heap)[3]
         last_step = frame.timestep
         yield frame
+
+
+def frame_files(directory: PathLike) -> list[Path]:
+    """The frames ``dump.<step>.txt`` or ``dump.<step>.bin`` of a directory, in step order."""
+    def step(p: Path) -> int:
+        try:
+            return int(p.name.split(".")[1])
+        except (IndexError, ValueError):
+            return -1
+    paths = [p for p in Path(directory).glob("dump.*") if p.suffix in FRAME_SUFFIXES and step(p) >= 0]
+    return sorted(paths, key=lambda p: (step(p), p.name))

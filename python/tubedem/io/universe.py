@@ -32,7 +32,7 @@ from MDAnalysis.coordinates.base import ReaderBase
 from MDAnalysis.lib.util import store_init_arguments
 
 from tubedem.io.datafile import read_data
-from tubedem.io.dumps import DumpError, Frame, read_dump
+from tubedem.io.dumps import DumpError, Frame, frame_files, read_dump
 
 __all__ = ["DumpFramesReader", "dump_paths", "timestep_frame", "universe"]
 
@@ -48,15 +48,15 @@ def _step_of(path: Path) -> int:
 
 def dump_paths(source) -> list[Path]:
     """The dump files of ``source`` in step order: a run directory (its ``dumps/``), a directory of
-    ``dump.<step>.txt`` files, one dump file, or an iterable of dump files (kept in its order)."""
+    ``dump.<step>.txt`` (or ``.bin``) files, one dump file, or an iterable of dump files (kept in its order)."""
     if isinstance(source, (str, os.PathLike)):
         p = Path(source)
         if (p / "dumps").is_dir():
             p = p / "dumps"
         if p.is_dir():
-            paths = sorted(p.glob("dump.*.txt"), key=lambda q: (_step_of(q), q.name))
+            paths = frame_files(p)
             if not paths:
-                raise FileNotFoundError(f"{p}: no dump.<step>.txt files (not the dumps of a run)")
+                raise FileNotFoundError(f"{p}: no dump.<step>.txt or .bin files (not the dumps of a run)")
             return paths
         if not p.is_file():
             raise FileNotFoundError(f"{p}: no such run directory or dump file")

@@ -25,7 +25,7 @@ from tubedem.analysis.stability import GrainMaterial, InstrumentAnalysis, Instru
 from tubedem.engines.effects import active_effects
 from tubedem.engines.render import profile_columns
 from tubedem.io.atomic import write_csv_atomic, write_text_atomic
-from tubedem.io.dumps import iter_dumps
+from tubedem.io.dumps import frame_files, iter_dumps
 from tubedem.run.probe import REPLAY_STAGES, Replay
 from tubedem.run.results import BedResult, PistonResult
 from tubedem.scene import Scene
@@ -71,7 +71,7 @@ class Measurements:
         slicer = SliceAverager(self.section, np.linspace(0.0, lid, n_sl + 1), time_per_step_s=self.bed.dt_s)
         instruments = InstrumentAnalysis(self._stability_setup(on), self.piston.log) \
             if "stability_instruments" in on else None
-        run_analyses(iter_dumps(str(self.out / "dumps" / "dump.*.txt")),
+        run_analyses(iter_dumps(frame_files(self.out / "dumps")),
                      *(a for a in (slicer, instruments) if a is not None))
         res = slicer.results
         write_profiles_csv(res, self.out / "profiles.csv", time_per_step_s=self.bed.dt_s, columns=profile_columns(on))

@@ -14,9 +14,11 @@ from __future__ import annotations
 import re
 
 from tubedem.engines.effects import active_effects
+from tubedem.engines.render import write_frame_columns
 from tubedem.engines.stages import piston_values
 from tubedem.engines.stl import write_piston
 from tubedem.errors import EngineError
+from tubedem.io.dumps import frame_files
 from tubedem.io.logs import Log, read_log
 from tubedem.run.context import RunContext
 from tubedem.run.results import BedResult, PistonResult
@@ -32,6 +34,7 @@ def piston(ctx: RunContext, bed: BedResult, start: Restart | None = None) -> Pis
     values, steps, _ = piston_values(s, float(bed.radius_m.min()), float(bed.radius_m.max()), step, stl)
     # the mesh is not in a restart file: the face where it was at the start step
     write_piston(out / stl, bed.lid_z_m - s.piston.speed_m_s * step * bed.dt_s, s.section.half_extent_m)
+    write_frame_columns(s, out / "dumps")
     if "vtk" in on:
         (out / "vtk").mkdir(exist_ok=True)
     if "restart_files" in on:
@@ -42,7 +45,7 @@ def piston(ctx: RunContext, bed: BedResult, start: Restart | None = None) -> Pis
         if start is not None and "read_restart" in result.error:        # LIGGGHTS could not read it
             raise EngineError(f"restart file {start.file} is corrupt or truncated ({result.error}); "
                               f"allowed: delete it and --resume from the one before")
-        if not result.unstable or "stability_instruments" not in on or not any((out / "dumps").iterdir()):
+        if not result.unstable or "stability_instruments" not in on or not frame_files(out / "dumps"):
             result.checked()
         error = result.error
         ctx.wall[name] = None

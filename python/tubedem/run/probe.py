@@ -22,7 +22,7 @@ import numpy as np
 
 from tubedem.analysis.replay import ReplayComparison, compare_replay
 from tubedem.engines.liggghts import LaunchProfile, Liggghts, Stage, StageResult
-from tubedem.engines.render import render_stage
+from tubedem.engines.render import frame_suffix, render_stage, write_frame_columns
 from tubedem.engines.stages import piston_values
 from tubedem.engines.stl import write_piston
 from tubedem.io.dumps import read_dump
@@ -119,13 +119,14 @@ def replay_window(scene: Scene, run_dir: str | Path, bed: BedResult, piston: Pis
     # a dump interval of the last step itself: the one frame written is the last
     values.update(dt=step_factor * bed.dt_s, steps=steps, dump_every=start + steps, out_dir=name)
     (out / name / "dumps").mkdir(parents=True, exist_ok=True)
+    write_frame_columns(rs, out / name / "dumps")
     write_piston(out / stl, float(piston.face_z_m(start, bed.lid_z_m, s.piston.speed_m_s, bed.dt_s)),
                  s.section.half_extent_m)
     script = render_stage(rs, "piston", values, str(end_restart(out, piston).relative_to(out)))
     t0 = time.perf_counter()
     result = (launch or _default_launch(out))(Stage(name, f"in.{name}", total_steps=steps, script_text=script),
                                               bed.processes)
-    return Window(start, steps, step_factor * bed.dt_s, out / name / "dumps" / f"dump.{start + steps}.txt", result,
+    return Window(start, steps, step_factor * bed.dt_s, out / name / "dumps" / f"dump.{start + steps}.{frame_suffix(s)}", result,
                   time.perf_counter() - t0)
 
 

@@ -42,11 +42,11 @@ OWN_FILES = {
     "inputs": ("in.*", "inc.*", "scene.toml", "*.stl", "run_*.sh"),
     "logs": ("log.*", "screen.*", "stderr.*"),
     "packing": ("*.dump", "*.data", "packing.json", "packing.png", "state.json", ".*.tmp"),
-    "dumps": ("dump.*.txt",),
+    "dumps": ("dump.*.txt", "dump.*.bin", "columns.txt"),
     "vtk": ("*.vtk",),
     "restart": ("piston.*.restart",),
     "piston_replay*": (),                        # a replay past the stroke's end (run/probe.py), while it runs
-    "piston_replay*/dumps": ("dump.*.txt",),
+    "piston_replay*/dumps": ("dump.*.txt", "dump.*.bin", "columns.txt"),
 }
 RESULT_FILES = ("summary.json", "FAILED", "profiles.csv", "report.md", "instruments.csv")   # stale on a resume
 CREATED_DIRS = ("dumps", "packing", "logs", "inputs")
