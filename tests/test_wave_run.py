@@ -52,16 +52,23 @@ def shock_run(tmp_path_factory):
 
 @pytest.mark.liggghts
 def test_front_speed_is_measured_and_meets_the_jump_conditions(shock_run):
+    """Bounds from 6 packing seeds of this scene (15485863 + 1000 k, k = 0..5; tubedem sweep --seeds 6),
+    each the seeds' mean deviation plus three standard deviations. The jump conditions are taken in
+    their well-conditioned form: phi rises only from 0.555 to 0.576 here, so Us from the density jump,
+    u_p phi1/(phi1 - phi0), turns a 0.01 error in phi into 50% (it ranged over 267-1060 m/s for a
+    measured Us of 655-695 m/s); phi1 from the measured Us does not."""
     _, s = shock_run
     assert s["stable"], s["stability"]["violations"]
     assert s["wave_frames_used"] >= 8
-    us = s["wave_speed_m_s"]
-    assert s["wave_speed_stderr_m_s"] < 0.03 * us
-    # a steady wave: mass and momentum across the front, from the measured densities and piston speed
-    assert us == pytest.approx(s["wave_speed_mass_balance_m_s"], rel=0.15)
-    assert s["wave_sigma_zz_behind_pa"] == pytest.approx(s["wave_sigma_momentum_balance_pa"], rel=0.15)
+    us, up = s["wave_speed_m_s"], s["wave_particle_velocity_m_s"]
+    assert s["wave_speed_stderr_m_s"] < 0.03 * us          # 0.5-0.8% over the seeds
+    # mass: phi1 = phi0 Us/(Us - u_p); phi1 minus it was +0.006 +- 0.013 (at most 0.028)
+    assert abs(s["wave_solid_fraction_behind"] - s["wave_solid_fraction_behind_mass_balance"]) < 0.045
+    # momentum: sigma = rho_s phi0 Us u_p with the measured u_p; sigma over it -1 was +0.074 +- 0.034 (at most 0.119)
+    assert abs(s["wave_sigma_zz_behind_pa"] / s["wave_sigma_momentum_balance_measured_pa"] - 1) < 0.18
     assert s["wave_solid_fraction_behind"] > s["wave_solid_fraction_ahead"]
-    assert s["wave_particle_velocity_m_s"] == pytest.approx(20.0, rel=0.15)   # the bed moves with the piston
+    # the bed behind the front moves with the piston: u_p/20 - 1 was -0.085 +- 0.050 (at most -0.153)
+    assert abs(up / 20.0 - 1) < 0.24
     assert 0 < s["wave_thickness_m"] < 0.03
 
 

@@ -44,6 +44,9 @@ def test_recovers_the_speed_plateau_and_state_of_a_steady_front():
     s = tr.summary(RHO, UP)
     assert s["wave_speed_mass_balance_m_s"] == pytest.approx(US, rel=2e-3)
     assert s["wave_sigma_momentum_balance_pa"] == pytest.approx(RHO * PHI0 * US * UP, rel=2e-3)
+    # the well-conditioned forms, from the measured Us and u_p, give back the synthetic wave's phi1 and sigma
+    assert s["wave_solid_fraction_behind_mass_balance"] == pytest.approx(PHI0 * US / (US - UP), rel=2e-3)
+    assert s["wave_sigma_momentum_balance_measured_pa"] == pytest.approx(RHO * PHI0 * US * UP, rel=5e-3)
     assert s["wave_rise_time_s"] == pytest.approx(r.thickness_median_m / r.us_m_s)
 
 

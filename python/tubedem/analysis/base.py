@@ -92,6 +92,7 @@ def run_analyses(frames: Iterable | Frame | str | os.PathLike, *analyses: FrameA
     for frame in frames:
         for a in analyses:
             a._feed(frame)
+        del frame                   # released before the next frame is read: one frame in memory
     for a in analyses:
         a._conclude()
     return analyses

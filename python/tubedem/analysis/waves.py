@@ -22,7 +22,7 @@ import numpy as np
 from tubedem.analysis.base import FrameAnalysis, Results
 from tubedem.analysis.slices import SliceProfile
 
-__all__ = ["WAVE_CSV_COLUMNS", "WaveResults", "WaveTracker", "jump_conditions", "plot_front"]
+__all__ = ["WAVE_CSV_COLUMNS", "WaveResults", "WaveTracker", "jump_conditions", "measured_jump_conditions", "plot_front"]
 
 WAVE_CSV_COLUMNS = ("time_s", "piston_m", "front_m", "behind_pa", "thickness_m", "used")
 
@@ -36,6 +36,16 @@ def jump_conditions(u_p_m_s: float, phi_ahead: float, phi_behind: float, density
         return float("nan"), float("nan")
     us = u_p_m_s * phi_behind / (phi_behind - phi_ahead)
     return us, density_kg_m3 * phi_ahead * us * u_p_m_s
+
+
+def measured_jump_conditions(us_m_s: float, u_p_m_s: float, phi_ahead: float, density_kg_m3: float) -> tuple[float, float]:
+    """The same jump conditions solved the well-conditioned way, from the measured Us and particle
+    velocity u_p behind the front: phi1 = phi0 Us / (Us - u_p) (mass) and sigma = rho_s phi0 Us u_p
+    (momentum). For a weak compaction (phi1 - phi0 of 0.02) Us from the density jump amplifies a
+    0.01 error in phi into 50%; phi1 from Us carries Us's own error times u_p/Us."""
+    if not (math.isfinite(us_m_s) and math.isfinite(u_p_m_s) and us_m_s > u_p_m_s > 0):
+        return float("nan"), float("nan")
+    return phi_ahead * us_m_s / (us_m_s - u_p_m_s), density_kg_m3 * phi_ahead * us_m_s * u_p_m_s
 
 
 class WaveResults(Results):
@@ -178,6 +188,7 @@ class WaveTracker(FrameAnalysis):
         densities and the piston speed (a steady wave moves the compacted bed with the piston)."""
         r = self.results
         us_mass, sigma_mom = jump_conditions(piston_speed_m_s, r.phi_ahead, r.phi_behind, density_kg_m3)
+        phi_mass, sigma_meas = measured_jump_conditions(r.us_m_s, r.particle_velocity_m_s, r.phi_ahead, density_kg_m3)
 
         def f(x):
             return float(x) if x is not None and math.isfinite(x) else None
@@ -189,7 +200,9 @@ class WaveTracker(FrameAnalysis):
                 "wave_solid_fraction_behind": f(r.phi_behind), "wave_solid_fraction_ahead": f(r.phi_ahead),
                 "wave_particle_velocity_m_s": f(r.particle_velocity_m_s),
                 "wave_thickness_m": f(r.thickness_median_m), "wave_rise_time_s": f(rise),
-                "wave_speed_mass_balance_m_s": f(us_mass), "wave_sigma_momentum_balance_pa": f(sigma_mom)}
+                "wave_speed_mass_balance_m_s": f(us_mass), "wave_sigma_momentum_balance_pa": f(sigma_mom),
+                "wave_solid_fraction_behind_mass_balance": f(phi_mass),
+                "wave_sigma_momentum_balance_measured_pa": f(sigma_meas)}
 
 
 

@@ -232,16 +232,17 @@ def _parse_binary(buf: bytes, path: str, names: list[str]) -> list[Frame]:
             raise DumpError(path, None, f"frame {len(frames) + 1}: {size_one} values per atom, {len(names)} "
                             f"column names ({' '.join(names)}), {n_atoms} atoms: not a dump of these columns")
         chunks = [take("<f8", int(take("<i4", 1, "a chunk size")[0]), "the atom values") for _ in range(n_chunks)]
-        data = np.concatenate(chunks) if chunks else np.empty(0)
+        # one chunk (one writing process) is a view of the file's bytes: no copy before the columns
+        data = chunks[0] if len(chunks) == 1 else (np.concatenate(chunks) if chunks else np.empty(0))
         if data.size != n_atoms * size_one:
             raise DumpError(path, None, f"frame {len(frames) + 1}: {data.size} values for {n_atoms} atoms x {size_one}")
         data = data.reshape(n_atoms, size_one)
-        if "id" in names:
-            data = data[np.argsort(data[:, names.index("id")], kind="stable")]
+        # each column taken once, in id order: the frame's values are copied once, column by column
+        order = np.argsort(data[:, names.index("id")], kind="stable") if "id" in names else slice(None)
         boundary = tuple(_BOUNDARY.get(int(a), "?") + _BOUNDARY.get(int(b), "?") for a, b in codes.reshape(3, 2))
         frames.append(Frame(
             timestep=timestep, time_s=None, box=bounds[:6].reshape(3, 2).copy(),
-            columns={name: np.ascontiguousarray(data[:, c]) for c, name in enumerate(names)},
+            columns={name: np.ascontiguousarray(data[order, c]) for c, name in enumerate(names)},
             tilt=bounds[6:].copy() if triclinic else None, boundary=boundary, source=path, names=tuple(names)))
     return frames
 
@@ -331,6 +332,7 @@ def iter_dumps(paths_or_glob: PathLike | Iterable[PathLike], lazy: bool = True,
         frame = heapq.heappop(heap)[3]
         last_step = frame.timestep
         yield frame
+        frame = fr = None          # one frame in memory: the consumer's, not a stale reference here too
 
 
 def frame_files(directory: PathLike) -> list[Path]:

@@ -19,7 +19,7 @@ import numpy as np
 from tubedem import __version__
 from tubedem.analysis.base import run_analyses
 from tubedem.analysis.friction import fit_slices, window_table
-from tubedem.analysis.friction_error import bootstrap, dominant_part, error_parts, uniformity
+from tubedem.analysis.friction_error import bootstrap, dominant_part, error_parts, estimate, uniformity
 from tubedem.analysis.slices import SliceAverager, write_profiles_csv
 from tubedem.analysis.stability import GrainMaterial, InstrumentAnalysis, Instruments, Limits, StabilitySetup, thermo_rows
 from tubedem.engines.effects import active_effects
@@ -116,6 +116,10 @@ class Measurements:
             ci = {k: (math.nan, math.nan) for k in CI_KEYS.values()}
         for name, key in CI_KEYS.items():
             fit[name] = list(ci[key])
+        median = estimate(table, **theory, estimator="median")
+        # K and mu_mob as the medians of the per-slice ratios, beside the fit's sigma^2-weighted slopes: where
+        # K varies along the bed the two differ by more than the sampling interval (bench/FRICTION.md)
+        fit["K_median"], fit["mu_mobilised_median"] = median["K"], median["mu_mobilised"]
         parts = error_parts(table, **theory)
         fit["friction_error_parts"] = parts
         fit["friction_error_dominant"] = dominant_part(parts)
