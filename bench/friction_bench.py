@@ -80,6 +80,13 @@ def measure(run_dir: Path, mu_eff) -> dict:
                               frame_counts=(2, 4), reference_frames=n)
     l_eff = s["delta_m"] / (mu_eff(s["mu_w"]) * s["K"])
     lo, hi = ci["friction_length_fit_m"]
+    ref_w = s["slice_width_m"] / d
+    axes = {"slice width": lambda v: v.estimator == "weighted" and v.frames == n,
+            "estimator": lambda v: v.estimator == "median" and v.frames == n and abs(v.slice_width_d - ref_w) < 1e-9,
+            "frames": lambda v: v.estimator == "weighted" and v.frames != n and abs(v.slice_width_d - ref_w) < 1e-9}
+    hw = rob.half_width
+    by_axis = {a: {q: max(abs(v.shift[q]) / hw[q] for v in rob.variations if pick(v)) for q in hw}
+               for a, pick in axes.items()}
     return {"held": held, "mu_w": s["mu_w"], "D_over_d": s["tube_over_particle_diameter"],
             "section": s["tube_section"]["kind"], "n_particles": s["n_particles"], "fit_frames": n,
             "l_fit": s["friction_length_fit_m"], "l_ci": [lo, hi], "l_theory": s["friction_length_theory_m"],
@@ -87,6 +94,7 @@ def measure(run_dir: Path, mu_eff) -> dict:
             "K": s["K"], "K_ci": ci["K"], "mu_mob": s["mu_mobilised"], "mu_mob_ci": ci["mu_mobilised"],
             "parts": parts, "dominant": dominant_part(parts), "width_by_frames": widths,
             "robust_shift_over_half_width": rob.largest_shift_over_half_width(), "robust_all_within": rob.all_within,
+            "robust_by_axis": by_axis,
             "robust_worst": max(rob.variations, key=lambda v: max(abs(v.shift[q]) / h for q, h in rob.half_width.items()
                                                                     if h > 0)).__dict__ | {"values": None, "shift": None},
             "piston_wall_s": s["stage_wall_time_s"]["piston"]}
@@ -150,12 +158,17 @@ def _summary_line(rows, how) -> str:
         by_est[(w["estimator"], w["frames"] != r["fit_frames"])] = by_est.get((w["estimator"], w["frames"] != r["fit_frames"]), 0) + (not r["robust_all_within"])
     causes = ", ".join(f"{c} by the {'median' if e == 'median' else 'weighted'} estimator{' with other frames' if f else ''}"
                        for (e, f), c in sorted(by_est.items()) if c)
+    del causes, worst
+    axes = []
+    for axis in rows[0]["robust_by_axis"]:
+        m = {q: [r["robust_by_axis"][axis][q] for r in rows] for q in rows[0]["robust_by_axis"][axis]}
+        inside = sum(all(r["robust_by_axis"][axis][q] < 1 for q in m) for r in rows)
+        axes.append(f"the {axis}: {inside} of {n} runs stay inside the interval (largest move over the half-width "
+                    f"{max(m['friction_length_fit_m']):.2f} for l_fit, {max(m['K']):.2f} for K, "
+                    f"median {np.median(m['friction_length_fit_m']):.2f} and {np.median(m['K']):.2f})")
     return (f"{how.capitalize()}: delta/(mu_eff K) inside the run's interval in {sum(r['eff_inside'] for r in rows)} of {n} "
-            f"runs (delta/(mu_w K): {sum(r['theory_inside'] for r in rows)} of {n}). Every analysis variation moved l_fit, "
-            f"K and delta/(mu_w K) by less than the half-width of their interval in {sum(r['robust_all_within'] for r in rows)} "
-            f"of {n} runs" + (f" (the largest move of the others: {causes})" if causes else "") +
-            f"; the largest moves over the half-width were {worst['friction_length_fit_m']:.2f} (l_fit), "
-            f"{worst['K']:.2f} (K) and {worst['friction_length_theory_m']:.2f} (delta/(mu_w K)). The interval of l_fit is "
+            f"runs (delta/(mu_w K): {sum(r['theory_inside'] for r in rows)} of {n}). Changing " + "; ".join(axes) +
+            ". The interval of l_fit is "
             f"{np.median([(r['l_ci'][1] - r['l_ci'][0]) / r['l_fit'] for r in rows]):.1%} of l_fit wide (median; "
             f"{min((r['l_ci'][1] - r['l_ci'][0]) / r['l_fit'] for r in rows):.1%} to "
             f"{max((r['l_ci'][1] - r['l_ci'][0]) / r['l_fit'] for r in rows):.1%}).")

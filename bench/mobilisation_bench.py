@@ -4,7 +4,8 @@ resistance, D/d and the section, and an effective wall friction mu_eff fitted to
 
 Each family varies one key around bench/scenes/mobilisation_base.toml (a quasi-static ram pressing,
 Hill & Kapila section 4.2), for --seeds packing seeds, through the sweep machinery
-(tubedem.study.sweep), the piston held at the target load for --hold frames and the fit over them.
+(tubedem.study.sweep), the fit over the last 2 frames of the stroke (or, with --hold N, over N frames
+with the piston held at the target load).
 Per run: mu_mob, K and the friction length with their 95% block-bootstrap intervals
 (tubedem.analysis.friction_error) and the error against delta/(mu_w K) split into its parts.
 Writes bench/MOBILISATION.md (tables), bench/mobilisation.json and bench/figures/mobilisation.png.
@@ -76,8 +77,8 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--jobs", type=int, default=2)
-    ap.add_argument("--hold", type=int, default=4, help="frames the piston is held at the target load and "
-                    "fitted (0: the last 2 frames of the moving stroke, as before the hold existed)")
+    ap.add_argument("--hold", type=int, default=0, help="frames the piston is held at the target load and "
+                    "fitted (default 0: the last 2 frames of the moving stroke)")
     ap.add_argument("--out", default=None, help="default results/mobilisation_held, or results/mobilisation without a hold")
     args = ap.parse_args()
     args.out = args.out or str(ROOT / "results" / ("mobilisation_held" if args.hold else "mobilisation"))

@@ -6,7 +6,8 @@ Synthetic frames (a jittered simple-cubic bed of N grains in a circular tube, sp
 every grain overlaps its neighbours by about 1% of d, with the default dump columns) are written once
 as a %.17g text dump and as a LAMMPS binary dump; each step is timed over --repeats reads of the same
 frame (median). The memory of a pass is the peak resident size of a fresh process that streams
---frames binary frames through the slice averager and the contact search, one frame at a time.
+--frames binary frames through the slice averager and the contact search, one frame at a time (VmHWM of that process:
+its ru_maxrss would inherit the peak of this bench, which holds the frames, over fork and exec).
 
 Usage: .venv/bin/python bench/scale_bench.py [--sizes 100000,1000000] [--frames 3] [--repeats 3]
 """
@@ -82,7 +83,7 @@ def timed(fn, repeats: int) -> tuple[float, object]:
 
 
 PASS = """
-import resource, sys
+import sys
 sys.path.insert(0, {python!r})
 import numpy as np
 from tubedem.analysis.base import FrameAnalysis, run_analyses
@@ -96,7 +97,8 @@ class Contacts(FrameAnalysis):
     def _single_frame(self, f): self.results.n += len(contact_overlaps(f, sec, top)[0])
 sl = SliceAverager(sec, np.linspace(0.0, top, int(top / {d!r}) + 1))
 run_analyses(iter_dumps({files!r}), sl, Contacts())
-print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024)
+# VmHWM: the peak of this process image; ru_maxrss would carry the parent's peak over fork and exec
+print(int(next(l for l in open("/proc/self/status") if l.startswith("VmHWM:")).split()[1]) * 1024)
 """
 
 

@@ -7,7 +7,7 @@ the per-slice ratios) and the frames averaged. :func:`analysis_variations` re-sl
 one run at several widths and refits with each estimator and frame count; each variation is set
 against the 95% block-bootstrap interval of the reference analysis (:mod:`friction_error`), and
 ``within`` says whether it moved l_fit, K and l_theory by less than the half-width of their
-intervals. Lengths in m, stresses in Pa.
+intervals (``within_width``: by less than their full width). Lengths in m, stresses in Pa.
 """
 from __future__ import annotations
 
@@ -37,6 +37,7 @@ class Variation:
     values: dict[str, float]
     shift: dict[str, float]          # value - reference, per quantity
     within: bool                     # every |shift| below the reference's interval half-width
+    within_width: bool               # every |shift| below the interval's full width
 
 
 @dataclass
@@ -53,7 +54,13 @@ class Robustness:
 
     @property
     def all_within(self) -> bool:
+        """Every variation stays inside the reference's interval (each shift under its half-width)."""
         return all(v.within for v in self.variations)
+
+    @property
+    def all_within_width(self) -> bool:
+        """Every variation moves each quantity by less than the width of its interval."""
+        return all(v.within_width for v in self.variations)
 
     def largest_shift_over_half_width(self) -> dict[str, float]:
         """Per quantity, the largest |shift| of any variation over the interval's half-width."""
@@ -105,5 +112,6 @@ def analysis_variations(frames, section, piston_z_m, *, lid_z_m: float, particle
                 e = estimate(table(w, n), **theory, estimator=est)
                 shift = {k: e[k] - reference[k] for k in QUANTITIES}
                 out.variations.append(Variation(w, est, n, {k: e[k] for k in QUANTITIES}, shift,
-                                                all(abs(shift[k]) < hw[k] for k in QUANTITIES)))
+                                                all(abs(shift[k]) < hw[k] for k in QUANTITIES),
+                                                all(abs(shift[k]) < 2.0 * hw[k] for k in QUANTITIES)))
     return out

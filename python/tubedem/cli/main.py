@@ -17,9 +17,10 @@ from pathlib import Path
 from tubedem.cli.common import OneLineParser, one_line_subparsers, report_errors, say, signals_stop_the_run
 from tubedem.errors import EXIT_STATUS, UserInputError
 
-DIGEST_KEYS = ("n_particles", "phi0", "K", "mu_mobilised", "friction_length_fit_m", "friction_length_theory_m",
-               "friction_length_rel_error", "friction_length_mobilised_rel_error", "piston_mach",
-               "force_balance_rel_error")
+DIGEST_KEYS = ("n_particles", "phi0", "K", "K_ci95", "mu_mobilised", "mu_mobilised_ci95", "friction_length_fit_m",
+               "friction_length_fit_ci95_m", "friction_length_theory_m", "friction_length_theory_ci95_m",
+               "friction_length_rel_error", "friction_length_mobilised_rel_error", "friction_error_parts",
+               "friction_error_dominant", "piston_mach", "force_balance_rel_error")
 
 
 def _echo(quiet: bool = False):
