@@ -33,6 +33,9 @@ def test_packing_reaches_phi0_without_overlaps(small_run):
     assert abs(np.max(shrunk["z"] + shrunk["radius"]) - lid) < 1e-9
     assert max_overlap_over_radius(shrunk["x"], shrunk["y"], shrunk["z"], shrunk["radius"]) < 0.01
     assert np.all(np.hypot(shrunk["x"], shrunk["y"]) + shrunk["radius"] <= radius_tube * (1 + 1e-3))
+    # g(r) from MDAnalysis' InterRDF in packing.json: its first peak at contact (1.025 d on the demo bed)
+    rdf = json.loads((out / "packing" / "packing.json").read_text())["radial_distribution"]
+    assert 0.95 < rdf["first_peak_r_over_d"] < 1.1 and rdf["first_peak_g"] > 2.0
     start = read_data(out / "packing" / "packing.data")   # after the perturbation: still no overlap
     assert len(start["id"]) == summary["n_particles"]
     assert max_overlap_over_radius(start["x"], start["y"], start["z"], start["radius"]) < 0.01

@@ -313,3 +313,17 @@ def test_large_frame_is_fast():
     assert elapsed < 1.0, f"{elapsed:.3f} s for 100k particles x 100 slices"
     solid = (analysis.results.solid_fraction * section.area_m2 * 0.001).sum()
     assert math.isclose(solid, sphere_slab_volume(frame["z"], r, 0.0, 0.1).sum(), rel_tol=1e-10)
+
+
+def test_the_bed_picture_cuts_the_grains_the_axial_plane_meets(tmp_path):
+    from tubedem.analysis.bedplot import bed_cut, plot_bed_cut
+
+    fr = random_bed(300, seed=4)
+    c = bed_cut(fr)
+    y, r = fr["y"], fr["radius"]
+    assert len(c["z_m"]) == int(np.sum(np.abs(y) < r)) > 0
+    # a grain's circle of section, and its axial stress -S_zz/V (compression positive)
+    cut = np.abs(y) < r
+    np.testing.assert_allclose(c["r_m"], np.sqrt(r[cut] ** 2 - y[cut] ** 2))
+    np.testing.assert_allclose(c["value"], -fr["c_stress[3]"][cut] / (4 / 3 * np.pi * r[cut] ** 3))
+    assert plot_bed_cut(fr, tmp_path / "cut.png", piston_z_m=0.05).stat().st_size > 5000

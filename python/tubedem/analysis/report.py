@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import csv
 import json
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -133,7 +134,8 @@ def _plot_ratios(run_dir: Path, s: dict, k_map, mu_map, zp, z) -> Path:
     x = np.mean(zp[-n:, None] - z[None, :], axis=0)
     lo, hi = s["fit_x_range_m"]
     keep = (x >= lo - 1e-12) & (x <= hi + 1e-12)
-    with np.errstate(invalid="ignore"):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)        # slices outside every frame's window
         k_x, mu_x = np.nanmean(k_map[-n:], axis=0), np.nanmean(mu_map[-n:], axis=0)
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(6.4, 5.6), sharex=True)
     a1.plot(1e3 * x[keep], k_x[keep], "o", ms=3, label="per slice")
@@ -240,8 +242,26 @@ def make_report(run_dir: str | Path, summary: dict | None = None) -> list[Path]:
                              f"({exc.__class__.__name__}: {' '.join(str(exc).split())[:200]})") from None
 
 
+def _bed_picture(run_dir: Path, summary: dict) -> list[Path]:
+    """bed_cut.png: the last frame cut through the axis (analysis/bedplot.py), when the frames are there."""
+    from tubedem.analysis.bedplot import plot_bed_cut
+    from tubedem.io.dumps import DumpError, frame_files, read_dump
+
+    files = frame_files(run_dir / "dumps") if (run_dir / "dumps").is_dir() else []
+    if not files:
+        return []
+    try:
+        frame = read_dump(files[-1])[-1]
+    except (DumpError, OSError):
+        return []
+    face = piston_face_z_m(frame.timestep, summary["bed_length_m"], summary["piston_speed_m_s"], summary["timestep_s"],
+                           summary.get("piston_held_from_step"))
+    return [plot_bed_cut(frame, run_dir / "bed_cut.png", piston_z_m=float(face),
+                         title=f"{summary['scene']}: the bed cut through its axis, last frame (step {frame.timestep})")]
+
+
 def _report(run_dir: Path, summary: dict) -> list[Path]:
-    out = make_plots(run_dir, summary)
+    out = make_plots(run_dir, summary) + _bed_picture(run_dir, summary)
     if (run_dir / "wave_front.png").is_file():      # written by the wave tracking of the run
         out.append(run_dir / "wave_front.png")
     (run_dir / "report.md").write_text(report_markdown(summary, out))

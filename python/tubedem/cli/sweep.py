@@ -53,7 +53,17 @@ def run_sweep(args) -> int:
     echo(f"[sweep] {len(points)} runs into {out} ({'scheduler ' + args.scheduler if executor else f'{args.jobs} at a time'})")
     from tubedem.cli.common import signals_stop_the_run
 
+    bar = None
+    if sys.stderr.isatty():               # a bar with the rate and the time left; one line per run otherwise
+        from tubedem.engines.liggghts import progress_bar
+
+        bar = progress_bar(len(points), "sweep", "run")
+        echo = lambda msg: (bar.write(msg, file=sys.stderr), bar.update(1))   # noqa: E731
     with signals_stop_the_run():          # SIGTERM too ends the running points (each leaves FAILED)
-        done = sweep.run(executor, jobs=args.jobs, echo=echo)
+        try:
+            done = sweep.run(executor, jobs=args.jobs, echo=echo)
+        finally:
+            if bar is not None:
+                bar.close()
     print(out / "sweep.csv")
     return 0 if all(p.status in ("done", "skipped") for p in done) else 3 if any(p.status == "unstable" for p in done) else 4

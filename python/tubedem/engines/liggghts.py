@@ -246,25 +246,22 @@ class Liggghts:
     def execute(self, stage: Stage, cmd: list[str]) -> tuple[int, float]:
         """Run the stage; returns (exit status, wall time in s)."""
         stream = ThermoStream()
+        bar = progress_bar(stage.total_steps, stage.name, "step") if self.progress and stage.total_steps else None
+        first: list[int] = []
 
         def on_line(line: str) -> None:
             for step, _ in stream.feed(line):
-                self._draw(stage, step)
+                if bar is not None:
+                    first[:] = first or [step]          # a resumed stage counts from its restart step
+                    bar.update(max(0, min(step - first[0], bar.total) - bar.n))
 
         t0 = time.perf_counter()
-        rc = self.profile.launch(cmd, self.run_dir, self._screen(stage), on_line)
-        wall = time.perf_counter() - t0
-        if self.progress and stage.total_steps:
-            sys.stderr.write("\n")
-        return rc, wall
-
-    def _draw(self, stage: Stage, step: int) -> None:
-        if not self.progress or not stage.total_steps:
-            return
-        frac = min(max(step / stage.total_steps, 0.0), 1.0)
-        n = int(30 * frac)
-        sys.stderr.write(f"\r  {stage.name:<8} [{'#' * n}{'.' * (30 - n)}] {100 * frac:5.1f}%  step {step}")
-        sys.stderr.flush()
+        try:
+            rc = self.profile.launch(cmd, self.run_dir, self._screen(stage), on_line)
+        finally:
+            if bar is not None:
+                bar.close()
+        return rc, time.perf_counter() - t0
 
     # -- 3. read results --------------------------------------------------------------------
     def read_results(self, stage: Stage, return_status: int, wall_time_s: float) -> StageResult:
@@ -296,3 +293,12 @@ class Liggghts:
     def run(self, stage: Stage) -> Log:
         """The log of ``stage``, which must succeed (:class:`EngineError` otherwise)."""
         return self.calculate(stage).checked().log
+
+
+def progress_bar(total: int | None, name: str, unit: str):
+    """A tqdm bar on stderr (rate and time left, as MDAnalysis shows), for a terminal only: callers pass
+    ``progress`` as ``sys.stderr.isatty()`` unless told otherwise, and print one line per stage instead."""
+    from tqdm.auto import tqdm
+
+    return tqdm(total=total, desc=f"  {name}", unit=unit, unit_scale=True, file=sys.stderr, dynamic_ncols=True,
+                leave=True, smoothing=0.1)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 import time
 from pathlib import Path
 
@@ -45,7 +46,8 @@ class Measurements:
     ``replay``: the step-halving replay of the stage's last frame, when the scene asked for one."""
 
     def __init__(self, scene: Scene, out: str | Path, bed: BedResult, piston: PistonResult,
-                 wall: dict[str, float | None], steps: dict[str, int], replay: Replay | None = None):
+                 wall: dict[str, float | None], steps: dict[str, int], replay: Replay | None = None,
+                 progress: bool = False):
         self.scene = scene
         self.section = scene.section
         self.out = Path(out)
@@ -54,6 +56,7 @@ class Measurements:
         self.wall = wall
         self.steps = steps
         self.replay = replay
+        self.progress = progress            # a tqdm bar over the frames (a terminal)
         self.summary: dict = {}
 
     @property
@@ -71,8 +74,13 @@ class Measurements:
         slicer = SliceAverager(self.section, np.linspace(0.0, lid, n_sl + 1), time_per_step_s=self.bed.dt_s)
         instruments = InstrumentAnalysis(self._stability_setup(on), self.piston.log) \
             if "stability_instruments" in on else None
-        run_analyses(iter_dumps(frame_files(self.out / "dumps")),
-                     *(a for a in (slicer, instruments) if a is not None))
+        files = frame_files(self.out / "dumps")
+        frames = iter_dumps(files)
+        if self.progress:
+            from tqdm.auto import tqdm
+
+            frames = tqdm(frames, total=len(files), desc="  analysis", unit="frame", file=sys.stderr, dynamic_ncols=True)
+        run_analyses(frames, *(a for a in (slicer, instruments) if a is not None))
         res = slicer.results
         write_profiles_csv(res, self.out / "profiles.csv", time_per_step_s=self.bed.dt_s, columns=profile_columns(on))
         z_p = self.piston.face_z_m(res.timesteps, lid, s.piston.speed_m_s, self.bed.dt_s)

@@ -120,5 +120,23 @@ def _packing_report(ctx: RunContext, bed: Bed, stats: dict) -> None:
     # the bed as the piston stage gets it: the generator's own report is not part of it
     full = packing_stats(replace(bed, generator=ctx.scene.packing.method, info={}), ctx.scene.size_distribution())
     full.update(stats)
+    full["radial_distribution"] = _rdf(bed)
     write_packing_json(full, ctx.dir.path / "packing" / "packing.json")
     plot_packing(full, ctx.dir.path / "packing" / "packing.png")
+
+
+def _rdf(bed: Bed) -> dict:
+    """g(r) of the grain centres out to 3 mean diameters, or 0.45 of the tube's half-width in a narrow
+    tube (MDAnalysis' InterRDF, analysis/mda.py), and its first peak: at contact, r = d, for a dense bed."""
+    from tubedem.analysis.mda import radial_distribution
+
+    d = float(2 * np.mean(bed.radii_m))
+    r_max = min(3.0 * d, 0.45 * float(bed.section.half_extent_m))      # reference grains r_max inside the wall
+    try:
+        g = radial_distribution(np.column_stack([bed.x, bed.y, bed.z]), bed.section, r_max_m=r_max, n_bins=60,
+                                z_lo_m=0.0, z_hi_m=bed.z_hi_m, radii_m=bed.radii_m)
+    except ValueError as exc:           # a bed too narrow or short to hold a reference grain 3 d inside
+        return {"note": str(exc)}
+    k = int(np.argmax(g.g))
+    return {"r_m": g.r_m.tolist(), "g": g.g.tolist(), "first_peak_r_over_d": float(g.r_m[k] / d),
+            "first_peak_g": float(g.g[k]), "n_reference": float(g.n_reference)}

@@ -10,6 +10,8 @@ rundir.py. ``resume()`` continues a killed piston stage from its newest restart 
 """
 from __future__ import annotations
 
+import sys
+
 from pathlib import Path
 
 from tubedem.errors import RunDirError, UnstableRun
@@ -97,7 +99,9 @@ class Run:
         removed, or holding the blow-up the instruments assessed."""
         replay = None if result.engine_error else step_halving_replay(self.scene, self.dir.path, bed, result,
                                                                       echo=self.ctx.echo)
-        summary = Measurements(self.scene, self.dir.path, bed, result, self.ctx.wall, self.ctx.steps, replay).analyse()
+        progress = sys.stderr.isatty() if self.ctx.progress is None else self.ctx.progress
+        summary = Measurements(self.scene, self.dir.path, bed, result, self.ctx.wall, self.ctx.steps, replay,
+                               progress=progress).analyse()
         if result.engine_error:
             self.dir.fail(UnstableRun(f"{result.engine_error}; the instruments assessed the frames before it"))
         else:
