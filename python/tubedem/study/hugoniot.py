@@ -8,8 +8,9 @@ scene with ``output.wave_tracking``) gives Us with its standard error, up, the a
 fraction behind the front and the solid fraction ahead (``tubedem.analysis.waves``); points are
 grouped by piston speed over seeds (mean and spread), Us = c0 + s up and Us = A up^n (the sonic-vacuum
 exponent n = 1/5 of a Hertzian bed at jamming, Gomez et al., PRL 108, 058001, 2012) are fitted with
-95% intervals, and both jump conditions are checked per point: mass, Us (phi1 - phi0) = up phi1, and
-momentum, sigma1 = rho_s phi0 Us up. Given the bed's own compaction law (``tubedem.study.law``), the
+95% intervals, and both jump conditions are checked per point: mass, phi1 = phi0 Us / (Us - up) (the
+well-conditioned form: for a weak compaction Us from the density jump amplifies an error in phi
+fifty times), and momentum, sigma1 = rho_s phi0 Us up. Given the bed's own compaction law (``tubedem.study.law``), the
 continuum shock of Hill & Kapila section 4.1 for each up is the state on that law where the Rayleigh
 line meets it. SI units.
 """
@@ -115,7 +116,8 @@ def hugoniot(summaries: list[dict], law: dict | None = None) -> dict:
         us, up = [s["wave_speed_m_s"] for s in group], [s["wave_particle_velocity_m_s"] for s in group]
         sig = [s["wave_sigma_zz_behind_pa"] for s in group]
         f1, f0 = [s["wave_solid_fraction_behind"] for s in group], [s["wave_solid_fraction_ahead"] for s in group]
-        mass = [(a - b * c / (c - d)) / a for a, b, c, d in zip(us, up, f1, f0)]        # (Us - up phi1/(phi1-phi0))/Us
+        # mass, well conditioned (docs/theory.md 2.4): (phi1 - phi0 Us/(Us - up)) / phi1
+        mass = [(c - d * a / (a - b)) / c for a, b, c, d in zip(us, up, f1, f0)]
         mom = [(g - rho_s * d * a * b) / g for g, d, a, b in zip(sig, f0, us, up)]        # (sigma - rho_s phi0 Us up)/sigma
         p = {"piston_speed_m_s": u, "runs": len(group)}
         for name, v in (("shock_speed_m_s", us), ("particle_velocity_m_s", up), ("axial_stress_pa", sig),
