@@ -192,3 +192,13 @@ Total wall time: 0:00:03
     assert kept.n_steps == [1000, 1000] and len(kept.runs) == 2 and kept.completed
     assert kept.column("c_1")[-1] == 6e-05
     assert read_log(LOG_TEXT).without_empty_runs().column("Step").tolist() == log.column("Step").tolist()[:-1]
+
+
+def test_the_progress_bar_shows_rate_and_time_left(capsys):
+    from tubedem.engines.liggghts import progress_bar
+
+    bar = progress_bar(1000, "piston", "step")
+    bar.update(400)
+    bar.close()
+    err = capsys.readouterr().err
+    assert "piston" in err and "400/1.00k" in err and "step/s" in err and "<" in err    # rate, elapsed<left
