@@ -35,7 +35,7 @@ from tubedem.analysis.friction import window_table  # noqa: E402
 from tubedem.analysis.friction_error import bootstrap, dominant_part, error_parts, seed_interval  # noqa: E402
 from tubedem.analysis.robustness import analysis_variations  # noqa: E402
 from tubedem.study.sweep import Sweep, plan  # noqa: E402
-from mobilisation_bench import BASE, fit_mu_eff, smooth_min  # noqa: E402
+from mobilisation_bench import BASE, fit_mu_eff, slices_of, smooth_min  # noqa: E402
 
 HOLD = {"piston.hold_frames": [4], "output.fit_frames": [4]}
 BEDS = {      # label -> keys around the base bed (mu_w 0.3, D = 8 d, circle, monodisperse)
@@ -48,14 +48,6 @@ BEDS = {      # label -> keys around the base bed (mu_w 0.3, D = 8 d, circle, mo
     "square": {"tube.section": ["rectangle"], "tube.diameter_m": [0.0], "tube.width_x_m": [0.008]},
     "bidisperse": {"bed.size_ratio": [1.5]},
 }
-def slices_of(run):
-    from types import SimpleNamespace
-
-    p, edges = run.profiles, run.slice_edges_m
-    return SimpleNamespace(edges_m=edges, z_centres_m=0.5 * (edges[:-1] + edges[1:]), timesteps=p.step,
-                           sigma_zz_pa=p.sigma_zz_pa, wall_normal_pa=p.wall_normal_pa, wall_shear_pa=p.wall_shear_pa)
-
-
 def measure(run_dir: Path, mu_eff) -> dict:
     """One run's interval, parts and robustness, from its profiles and frames (the same for runs made
     before summary.json carried the intervals)."""

@@ -26,10 +26,13 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "python"))
 
+import tubedem  # noqa: E402
 from tubedem.study.hugoniot import hugoniot, runs_of_sweep, write_hugoniot  # noqa: E402
+from tubedem.study.law import measure_law, write_law  # noqa: E402
 from tubedem.study.sweep import Sweep, plan  # noqa: E402
 
 BASE = ROOT / "bench" / "scenes" / "hugoniot_base.toml"
+LAW = ROOT / "bench" / "scenes" / "hugoniot_law.toml"
 SPEEDS_M_S = (2.5, 5.0, 10.0, 20.0, 30.0, 40.0)
 BED_M = 0.096
 
@@ -56,7 +59,12 @@ def main() -> int:
     done = Sweep(points(args.seeds), out).run(jobs=args.jobs, echo=lambda m: print(m, file=sys.stderr))
     wall = time.perf_counter() - t0
     failed = [p for p in done if p.status not in ("done", "skipped")]
-    h = hugoniot(runs_of_sweep(out))
+    # the bed's own compaction law from slow runs of the same beads (bench/scenes/hugoniot_law.toml)
+    law_dir = out.parent / "hugoniot_law"
+    law_runs = Sweep(plan(LAW, {"piston.speed_m_s": [0.5]}, args.seeds), law_dir).run(jobs=args.jobs)
+    law = measure_law([tubedem.open_run(law_dir / "runs" / p.label) for p in law_runs if p.status in ("done", "skipped")])
+    write_law(law, out / "compaction_law.json")
+    h = hugoniot(runs_of_sweep(out), law)
     write_hugoniot(h, out)
     timing = {}
     if args.time_jobs:
@@ -86,7 +94,8 @@ def write_report(h, wall, seeds, failed, timing) -> None:
              "against time; up: minus the mean axial velocity behind the front; sigma and phi behind: medians over "
              "the tracked frames (tubedem.analysis.waves). Mean +- spread over seeds.", "",
              "| piston (m/s) | runs | Us (m/s) | up (m/s) | sigma_zz behind (MPa) | phi ahead | phi behind | "
-             "mass residual | momentum residual |", "|---|---|---|---|---|---|---|---|---|"]
+             "mass residual | momentum residual | continuum Us (m/s) | continuum sigma (MPa) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for p in h["points"]:
         lines.append(
             f"| {p['piston_speed_m_s']:g} | {p['runs']} | {p['shock_speed_m_s']:.0f} +- {p['shock_speed_m_s_spread']:.0f} | "
@@ -94,8 +103,14 @@ def write_report(h, wall, seeds, failed, timing) -> None:
             f"{1e-6 * p['axial_stress_pa']:.2f} +- {1e-6 * p['axial_stress_pa_spread']:.2f} | "
             f"{p['solid_fraction_ahead']:.4f} | {p['solid_fraction_behind']:.4f} +- {p['solid_fraction_behind_spread']:.4f} | "
             f"{p['mass_balance_rel_residual']:+.3f} +- {p['mass_balance_rel_residual_spread']:.3f} | "
-            f"{p['momentum_balance_rel_residual']:+.3f} +- {p['momentum_balance_rel_residual_spread']:.3f} |")
-    lines += ["", "Mass residual: (phi1 - phi0 Us/(Us - up))/phi1; momentum residual: (sigma - rho_s phi0 Us up)/sigma.", "",
+            f"{p['momentum_balance_rel_residual']:+.3f} +- {p['momentum_balance_rel_residual_spread']:.3f} | "
+            + (f"{p['continuum']['shock_speed_m_s']:.0f} ({p['continuum_shock_speed_rel_diff']:+.1%}) | "
+               f"{1e-6 * p['continuum']['axial_stress_pa']:.2f} ({p['continuum_axial_stress_rel_diff']:+.1%}) |"
+               if p.get("continuum") else "- | - |"))
+    lines += ["", "Mass residual: (phi1 - phi0 Us/(Us - up))/phi1; momentum residual: (sigma - rho_s phi0 Us up)/sigma. "
+              "Continuum: the zero-friction shock of Hill & Kapila section 4.1 on the bed's own compaction law "
+              "(bench/scenes/hugoniot_law.toml, slow runs of the same beads to 100 MPa, `tubedem law`) at the "
+              "measured up, with the DEM's difference from it in brackets.", "",
               "## Fits over every run", "", f"- Us = c0 + s up: {_fmt(lf)}", f"- Us = A up^n: {_fmt(pf)}", "",
               "Borg & Vogler found Us = 1.410 up + 399 m/s for their mesoscale WC and 1.456 up + 452.8 m/s for the "
               "experiment; a Hertzian bed at jamming has no linear sound speed, and its shock speed grows as up^(1/5) "

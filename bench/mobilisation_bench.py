@@ -42,15 +42,18 @@ FAMILIES = {          # label -> grid of one (or two) keys around the base bed
 }
 
 
+def slices_of(run):
+    """A run's profiles.csv as the slice results the fit window reads."""
+    p, edges = run.profiles, run.slice_edges_m
+    return SimpleNamespace(edges_m=edges, z_centres_m=0.5 * (edges[:-1] + edges[1:]), timesteps=p.step,
+                           sigma_zz_pa=p.sigma_zz_pa, wall_normal_pa=p.wall_normal_pa, wall_shear_pa=p.wall_shear_pa)
+
+
 def measure(run_dir: Path) -> dict:
     run = tubedem.open_run(run_dir)
-    s, p = run.summary, run.profiles
-    lid, d = s["bed_length_m"], s["particle_diameter_m"]
-    edges = run.slice_edges_m
-    sl = SimpleNamespace(edges_m=edges, z_centres_m=0.5 * (edges[:-1] + edges[1:]), timesteps=p.step,
-                         sigma_zz_pa=p.sigma_zz_pa, wall_normal_pa=p.wall_normal_pa, wall_shear_pa=p.wall_shear_pa)
-    z_p = run.piston_z_m
-    t = window_table(sl, z_p, exclude_piston_m=2 * d, exclude_end_m=2 * d, frames=int(s.get("fit_frames", 2)))
+    s = run.summary
+    d = s["particle_diameter_m"]
+    t = window_table(slices_of(run), run.piston_z_m, exclude_piston_m=2 * d, exclude_end_m=2 * d, frames=int(s.get("fit_frames", 2)))
     ci = bootstrap(t, delta_m=s["delta_m"], mu_w=s["mu_w"], replicates=400)
     parts = error_parts(t, delta_m=s["delta_m"], mu_w=s["mu_w"])
     return {"mu_w": s["mu_w"], "mu_p": s["mu_p"], "D_over_d": s["tube_over_particle_diameter"],
