@@ -1,0 +1,90 @@
+"""The contact law on both engines: two glass spheres, LIGGGHTS' `gran model hertz` and LAMMPS'
+`granular hertz/material ... damping coeff_restitution` (the `lammps` wheel, GRANULAR), against the
+hand-computed Hertz force F = 4/3 E* sqrt(R* delta) delta with E* = E / (2 (1 - nu^2)) and
+R* = r/2 for two equal spheres (docs/theory.md 2.6), and a head-on collision whose rebound speed
+gives the restitution coefficient both damping models are built from.
+"""
+from __future__ import annotations
+
+import math
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+pytestmark = pytest.mark.liggghts
+
+E_PA, NU, RHO, E_REST, MU = 6.3e9, 0.22, 2500.0, 0.5, 0.5
+D_M = 1.0e-3
+LMP = Path(sys.prefix) / "bin" / "lmp"          # the lammps wheel's executable
+
+
+def two_spheres(engine: str, gap_m: float, speed_m_s: float, steps: int) -> str:
+    """Two spheres on the z axis, centres 2 * (d/2 + gap) apart, closing at 2 * speed; prints the
+    z force and z velocity of the upper one after ``steps`` steps of 1 ns."""
+    z = D_M / 2 + gap_m
+    common = [f"create_atoms 1 single 0.0 0.0 {-z!r}" + (" units box" if engine == "liggghts" else ""),
+              f"create_atoms 1 single 0.0 0.0 {z!r}" + (" units box" if engine == "liggghts" else "")]
+    if engine == "liggghts":
+        head = ["atom_style granular", "atom_modify map array", "boundary f f f", "newton off",
+                "communicate single vel yes", "units si", "hard_particles yes",
+                "region box block -0.01 0.01 -0.01 0.01 -0.01 0.01 units box", "create_box 1 box",
+                "neighbor 0.0002 bin", "neigh_modify delay 0",
+                f"fix m1 all property/global youngsModulus peratomtype {E_PA!r}",
+                f"fix m2 all property/global poissonsRatio peratomtype {NU!r}",
+                f"fix m3 all property/global coefficientRestitution peratomtypepair 1 {E_REST!r}",
+                f"fix m4 all property/global coefficientFriction peratomtypepair 1 {MU!r}",
+                "pair_style gran model hertz tangential history", "pair_coeff * *", "timestep 1e-9", *common,
+                f"set atom 1 diameter {D_M!r} density {RHO!r} vz {speed_m_s!r}",
+                f"set atom 2 diameter {D_M!r} density {RHO!r} vz {-speed_m_s!r}"]
+    else:
+        head = ["units si", "atom_style sphere", "atom_modify map array", "boundary f f f", "newton off",
+                "comm_modify vel yes", "region box block -0.01 0.01 -0.01 0.01 -0.01 0.01", "create_box 1 box", *common,
+                f"set type 1 diameter {D_M!r}", f"set type 1 density {RHO!r}",
+                "pair_style granular",
+                f"pair_coeff * * hertz/material {E_PA!r} {E_REST!r} {NU!r} tangential mindlin NULL 1.0 {MU!r} "
+                "damping coeff_restitution",
+                f"set atom 1 vz {speed_m_s!r}", f"set atom 2 vz {-speed_m_s!r}", "timestep 1e-9"]
+    tail = ["fix integr all nve/sphere", "variable f2 equal fz[2]", "variable v2 equal vz[2]",
+            "thermo_style custom step v_f2 v_v2", "thermo_modify format float %.15g", f"run {steps}",
+            'print "RESULT ${f2} ${v2}"']
+    return "\n".join(head + tail) + "\n"
+
+
+def run(engine: str, script: str, tmp_path: Path) -> tuple[float, float]:
+    path = tmp_path / f"in.{engine}"
+    path.write_text(script)
+    if engine == "liggghts":
+        cmd, env = ["liggghts", "-in", str(path)], None
+    else:
+        if not LMP.is_file():
+            pytest.skip("the lammps wheel is not installed (make setup installs it)")
+        cmd = [str(LMP), "-in", str(path), "-log", "none"]
+        env = {**os.environ, "LD_LIBRARY_PATH": f"{Path(sys.prefix) / 'lib'}:{os.environ.get('LD_LIBRARY_PATH', '')}"}
+    out = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=120, env=env).stdout
+    hit = re.findall(r"^RESULT (\S+) (\S+)", out, re.M)
+    assert hit, out[-2000:]
+    return float(hit[-1][0]), float(hit[-1][1])
+
+
+@pytest.mark.skipif(shutil.which("liggghts") is None, reason="liggghts is not on PATH")
+@pytest.mark.parametrize("engine", ["liggghts", "lammps"])
+def test_two_spheres_squeezed_give_the_hertz_force(engine, tmp_path):
+    overlap = 2.0e-6                       # 0.4% of a radius: elastic, no damping at rest
+    force, _ = run(engine, two_spheres(engine, -overlap / 2, 0.0, 0), tmp_path)
+    e_star, r_star = E_PA / (2 * (1 - NU**2)), D_M / 4
+    hertz = 4.0 / 3.0 * e_star * math.sqrt(r_star * overlap) * overlap
+    assert force == pytest.approx(hertz, rel=1e-3)        # the issue's 0.1%; both are exact to 1e-12
+
+
+@pytest.mark.skipif(shutil.which("liggghts") is None, reason="liggghts is not on PATH")
+def test_a_head_on_collision_rebounds_alike_on_both_engines(tmp_path):
+    """LIGGGHTS' Hertz damping and LAMMPS' coeff_restitution are the same model: the rebound speeds agree
+    to 1e-12 and give back e = 0.5 (0.49999 after 0.2 ms, the spheres apart)."""
+    v = {e: run(e, two_spheres(e, 1.0e-5, 0.1, 200000), tmp_path)[1] for e in ("liggghts", "lammps")}
+    assert v["lammps"] == pytest.approx(v["liggghts"], rel=1e-9)
+    assert v["liggghts"] / 0.1 == pytest.approx(E_REST, rel=1e-3)
