@@ -200,7 +200,32 @@ def write_report(rows, mu_eff_fit, wall, seeds) -> None:
                          f"{np.mean([r['mu_mob'] / r['mu_w'] for r in g]):.3f} | "
                          f"{np.mean([(r['l_ci'][1] - r['l_ci'][0]) / r['l_fit'] for r in g]):.1%}")
         lines.append(f"| {label} | {len([r for r in rows if r['bed'] == label]) // 2} | {cells[0]} | {cells[1]} |")
-    lines += ["", "## The interval against frames held", "",
+    lines += ["", "## One run's interval against the scatter over seeds", "",
+              "The bootstrap resamples the slices and frames of one bed: it cannot see how another packing of the "
+              "same scene would come out. Per bed, the standard deviation of l_fit over its 3 seeds against the "
+              "mean bootstrap standard deviation (interval width / 3.92), both over l_fit; with 3 seeds the first is "
+              "itself uncertain by a factor of about 2.", "",
+              "| bed | moving: seed sd | bootstrap sd | ratio | held: seed sd | bootstrap sd | ratio |",
+              "|---|---|---|---|---|---|---|"]
+    ratios = {False: [], True: []}
+    for label in dict.fromkeys(r["bed"] for r in rows):
+        cells = []
+        for is_held in (False, True):
+            g = [r for r in rows if r["bed"] == label and r["held"] == is_held]
+            if len(g) < 2:
+                cells.append("- | - | -")
+                continue
+            ls = np.array([r["l_fit"] for r in g])
+            seed_sd = float(ls.std(ddof=1) / ls.mean())
+            boot_sd = float(np.mean([(r["l_ci"][1] - r["l_ci"][0]) / 3.92 / r["l_fit"] for r in g]))
+            ratios[is_held].append(seed_sd / boot_sd)
+            cells.append(f"{seed_sd:.1%} | {boot_sd:.1%} | {seed_sd / boot_sd:.2f}")
+        lines.append(f"| {label} | {cells[0]} | {cells[1]} |")
+    lines += ["", f"Median ratio: {np.median(ratios[False]):.2f} moving, {np.median(ratios[True]):.2f} held "
+              f"(range {min(ratios[False] + ratios[True]):.2f} to {max(ratios[False] + ratios[True]):.2f}). One run's "
+              "interval is the measurement's precision on that bed; the scene's answer needs the interval over seeds "
+              "(`seeds.csv`).",
+              "", "## The interval against frames held", "",
               "| frames held in the fit | 1 | 2 | 4 |", "|---|---|---|---|",
               "| interval width of l_fit over l_fit, mean over the held runs | "
               + " | ".join(f"{np.mean([_w(r, k) for r in held]):.2%}" for k in (1, 2, 4)) + " |", ""]
