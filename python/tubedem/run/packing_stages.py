@@ -132,11 +132,21 @@ def _rdf(bed: Bed) -> dict:
 
     d = float(2 * np.mean(bed.radii_m))
     r_max = min(3.0 * d, 0.45 * float(bed.section.half_extent_m))      # reference grains r_max inside the wall
+    # a long bed: the slab of RDF_MAX_GRAINS grains about its middle (g(r) is a bulk property)
+    z_lo, z_hi = 0.0, bed.z_hi_m
+    keep = np.ones(bed.n, bool)
+    if bed.n > RDF_MAX_GRAINS:
+        z_mid, half = 0.5 * bed.z_hi_m, 0.5 * bed.z_hi_m * RDF_MAX_GRAINS / bed.n
+        z_lo, z_hi = z_mid - half, z_mid + half
+        keep = (bed.z >= z_lo) & (bed.z <= z_hi)
     try:
-        g = radial_distribution(np.column_stack([bed.x, bed.y, bed.z]), bed.section, r_max_m=r_max, n_bins=60,
-                                z_lo_m=0.0, z_hi_m=bed.z_hi_m, radii_m=bed.radii_m)
+        g = radial_distribution(np.column_stack([bed.x[keep], bed.y[keep], bed.z[keep]]), bed.section, r_max_m=r_max,
+                                n_bins=60, z_lo_m=z_lo, z_hi_m=z_hi, radii_m=bed.radii_m[keep])
     except ValueError as exc:           # a bed too narrow or short to hold a reference grain 3 d inside
         return {"note": str(exc)}
     k = int(np.argmax(g.g))
     return {"r_m": g.r_m.tolist(), "g": g.g.tolist(), "first_peak_r_over_d": float(g.r_m[k] / d),
-            "first_peak_g": float(g.g[k]), "n_reference": float(g.n_reference)}
+            "first_peak_g": float(g.g[k]), "n_reference": float(g.n_reference), "z_range_m": [float(z_lo), float(z_hi)]}
+
+
+RDF_MAX_GRAINS = 5000       # g(r) of a longer bed from the slab about its middle holding this many
