@@ -95,3 +95,16 @@ def test_only_the_longest_run_of_consecutive_frames_is_fitted():
     m = np.array([0, 1, 0, 0, 1, 1, 1, 0, 1, 1], bool)
     assert _longest_run(m).tolist() == [False] * 4 + [True] * 3 + [False] * 3
     assert not _longest_run(np.zeros(3, bool)).any()
+
+
+def test_a_frame_without_load_carries_no_front():
+    """A long bed's first frame: no load but round-off (1e-34 Pa) somewhere far from the piston. Its
+    'front' must not enter the fit (it did, and turned a 450 m/s front into 55 m/s on long_tube.toml)."""
+    res, z_p, _ = synthetic(n_frames=12, t_end=180e-6)
+    p = res.pressure_pa.copy()
+    p[0] = 0.0
+    p[0, 2] = 1.5e-34                               # round-off near the end plate of the unloaded first frame
+    res.pressure_pa = p
+    tr = WaveTracker(res, z_p, LID, exclude_m=2 * DZ).run()
+    assert not tr.results.used[0]
+    assert tr.results.us_m_s == pytest.approx(US, rel=2e-2)

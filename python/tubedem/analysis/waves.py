@@ -48,6 +48,9 @@ def measured_jump_conditions(us_m_s: float, u_p_m_s: float, phi_ahead: float, de
     return phi_ahead * us_m_s / (us_m_s - u_p_m_s), density_kg_m3 * phi_ahead * us_m_s * u_p_m_s
 
 
+MIN_PLATEAU_SHARE = 0.1        # of the largest plateau, for a frame to carry a front
+
+
 class WaveResults(Results):
     """Per-frame arrays (``front_m``, ``behind_pa``, ``thickness_m``, ``used``) and the fit (``us_m_s`` ...)."""
 
@@ -157,6 +160,11 @@ class WaveTracker(FrameAnalysis):
         for k, v in acc.items():
             res[k] = np.asarray(v, dtype=bool if k == "used" else float)
         t = res.time_s
+        # a frame whose plateau is under a tenth of the largest has no front yet: its "front" is where the
+        # round-off of an unloaded bed happens to peak (a long bed's first frames)
+        plateaus = np.where(np.isfinite(res.behind_pa), res.behind_pa, 0.0)
+        if plateaus.size and plateaus.max() > 0:
+            res.used &= plateaus >= MIN_PLATEAU_SHARE * plateaus.max()
         res.used = _longest_run(res.used)
         u = res.used
         res.field = self.field
