@@ -102,9 +102,9 @@ def test_a_frame_without_load_carries_no_front():
     'front' must not enter the fit (it did, and turned a 450 m/s front into 55 m/s on long_tube.toml)."""
     res, z_p, _ = synthetic(n_frames=12, t_end=180e-6)
     p = res.pressure_pa.copy()
-    p[0] = 0.0
-    p[0, 2] = 1.5e-34                               # round-off near the end plate of the unloaded first frame
+    # round-off over a quarter of the unloaded first frame, 5 mm above the end plate
+    p[0] = np.where((res.z_centres_m > 0.005) & (res.z_centres_m < 0.015), 1e-34, 0.0)
     res.pressure_pa = p
-    tr = WaveTracker(res, z_p, LID, exclude_m=2 * DZ).run()
-    assert not tr.results.used[0]
+    tr = WaveTracker(res, z_p, LID, exclude_m=DZ).run()        # frame 1's front is then 2.6 mm in: used
+    assert not tr.results.used[0] and tr.results.used[1]
     assert tr.results.us_m_s == pytest.approx(US, rel=2e-2)
