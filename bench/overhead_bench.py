@@ -9,7 +9,9 @@ the streamed thermo parse, the progress) and as a user repeats it by hand (``sh
 inputs/run_piston.sh``), each in its own copy of the run directory, --repeats times. The overhead is
 the ratio of the medians. Writes bench/overhead.json and prints it.
 
-Usage: .venv/bin/python bench/overhead_bench.py [--scenes default,long_tube] [--repeats 3] [--out results/overhead]
+A finished run in --out is reused (its stage times are from that run); --fresh runs it again.
+
+Usage: .venv/bin/python bench/overhead_bench.py [--scenes default,long_tube] [--repeats 3] [--out results/overhead] [--fresh]
 """
 from __future__ import annotations
 
@@ -44,6 +46,7 @@ def main() -> int:
     ap.add_argument("--scenes", default="default,long_tube")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--out", default=str(ROOT / "results" / "overhead"))
+    ap.add_argument("--fresh", action="store_true", help="run the scenes again even where a finished run is there")
     args = ap.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -51,9 +54,14 @@ def main() -> int:
     for name in args.scenes.split(","):
         run = out / name
         t0 = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "tubedem.cli", "run", str(ROOT / "inputs" / "scenes" / f"{name}.toml"),
-                        "--out", str(run), "--overwrite", "--quiet"], check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
-        whole = time.perf_counter() - t0
+        if (run / "summary.json").is_file() and not args.fresh:       # the whole run of an earlier call
+            rc, whole = 0, None
+        else:
+            rc = subprocess.run([sys.executable, "-m", "tubedem.cli", "run", str(ROOT / "inputs" / "scenes" / f"{name}.toml"),
+                                 "--out", str(run), "--overwrite", "--quiet"], cwd=ROOT, stdout=subprocess.DEVNULL).returncode
+            whole = time.perf_counter() - t0
+        if not (run / "summary.json").is_file():
+            raise SystemExit(f"overhead_bench: the {name} run failed (exit {rc}); see {run}/FAILED")
         s = json.loads((run / "summary.json").read_text())
         stages = {k: v for k, v in s["stage_wall_time_s"].items() if v is not None}
         steps = s["steps"]["piston"]
@@ -61,8 +69,11 @@ def main() -> int:
         tubedem_s, hand_s = [], []
         for k in range(args.repeats):
             d = fresh_copy(run, out / f"{name}_tubedem")
-            res = Liggghts(d, LaunchProfile(procs), progress=False).calculate(Stage("piston", "in.piston", total_steps=steps))
+            # the run's own script (a Stage without script_text would take the repository's inputs/in.piston)
+            stage = Stage("piston", "in.piston", total_steps=steps, script_text=(run / "inputs" / "in.piston").read_text())
+            res = Liggghts(d, LaunchProfile(procs), progress=False).calculate(stage)
             assert res.ok, res.error
+            assert res.log.n_atoms == s["n_particles"], f"{name}: the repeated stage lost grains"
             tubedem_s.append(res.wall_time_s)
             d = fresh_copy(run, out / f"{name}_hand")
             t1 = time.perf_counter()
@@ -72,7 +83,8 @@ def main() -> int:
             print(f"{name} repeat {k + 1}: tubedem {tubedem_s[-1]:.2f} s, by hand {hand_s[-1]:.2f} s", file=sys.stderr)
         mt, mh = statistics.median(tubedem_s), statistics.median(hand_s)
         report[name] = {
-            "n_particles": s["n_particles"], "processes": procs, "piston_steps": steps,
+            "n_particles": s["n_particles"], "processes": procs, "piston_steps": steps, "exit_status": rc,
+            "stable": s.get("stable"),
             "whole_run_wall_s": whole, "stage_wall_time_s": stages,
             "stage_share": {k: v / sum(stages.values()) for k, v in stages.items()},
             "piston_particle_steps_per_s_per_core": s["n_particles"] * steps / stages["piston"] / procs,
