@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The measured granular Hugoniot of a dense glass bed: Us against up over piston speeds 2.5-40 m/s.
+"""The measured granular Hugoniot of a glass bed: Us against up over piston speeds 2.5-20 m/s.
 
 Around bench/scenes/hugoniot_base.toml (about 20,000 glass beads at 63 GPa, relaxation-packed to
 phi0 = 0.55, frictionless: the zero-friction shock of Hill & Kapila section 4.1), --seeds packing
@@ -33,7 +33,7 @@ from tubedem.study.sweep import Sweep, plan  # noqa: E402
 
 BASE = ROOT / "bench" / "scenes" / "hugoniot_base.toml"
 LAW = ROOT / "bench" / "scenes" / "hugoniot_law.toml"
-SPEEDS_M_S = (2.5, 5.0, 10.0, 20.0, 30.0, 40.0)
+SPEEDS_M_S = (2.5, 5.0, 7.5, 10.0, 15.0, 20.0)
 BED_M = 0.096
 
 
@@ -62,7 +62,10 @@ def main() -> int:
     # the bed's own compaction law from slow runs of the same beads (bench/scenes/hugoniot_law.toml)
     law_dir = out.parent / "hugoniot_law"
     law_runs = Sweep(plan(LAW, {"piston.speed_m_s": [0.5]}, args.seeds), law_dir).run(jobs=args.jobs)
-    law = measure_law([tubedem.open_run(law_dir / "runs" / p.label) for p in law_runs if p.status in ("done", "skipped")])
+    finished = [tubedem.open_run(law_dir / "runs" / p.label) for p in law_runs if p.status in ("done", "skipped")]
+    if not finished:
+        raise SystemExit(f"hugoniot_bench: no law run finished stable ({[p.status for p in law_runs]}); see {law_dir}")
+    law = measure_law(finished)
     write_law(law, out / "compaction_law.json")
     h = hugoniot(runs_of_sweep(out), law)
     write_hugoniot(h, out)
