@@ -3,7 +3,7 @@ not move it (Hill & Kapila section 4.2; analysis/friction_error.py, analysis/rob
 
 The bed: glass beads at 6.3 GPa, d = 1 mm, D = 12 d, 24 d long, mu_w = 0.3, mu_p = 0.5, the piston
 at 0.1 m/s to 1 MPa, the fit over the last 2 frames. Every bound below comes from 6 packing seeds of
-this scene (15485863 + 1000 k, k = 0..5; tubedem sweep --seeds 6), measured on this machine: the
+this scene (15485863 + 1000 k, k = 0..5; bench/seeds_bench.py, bench/SEEDS.md), measured on this machine: the
 seeds' mean plus (or minus) three standard deviations, each comment giving the numbers.
 """
 from __future__ import annotations

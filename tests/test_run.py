@@ -45,7 +45,7 @@ def test_packing_reaches_phi0_without_overlaps(small_run):
 def test_friction_length_matches_janssen(small_run):
     _, s, _ = small_run
     assert s["friction_length_theory_m"] == pytest.approx(s["delta_m"] / (s["mu_w"] * s["K"]))
-    # over 6 packing seeds of this scene (15485863 + 1000 k, k = 0..5) the error was +0.152 +- 0.068
+    # over 6 packing seeds of this scene (15485863 + 1000 k, k = 0..5; bench/SEEDS.md) the error was +0.152 +- 0.068
     # (0.076 to 0.233): the bound is the mean plus three standard deviations. This narrow 6 d bed is
     # the contract test's; the comparison with its interval is tests/test_friction_run.py, at 12 d
     assert abs(s["friction_length_rel_error"]) < 0.36
@@ -131,13 +131,13 @@ def test_binary_frames_give_the_same_analysis_bit_for_bit(small_run, small_scene
 
 def test_a_held_piston_stands_still_and_the_wall_stops_sliding(small_run, small_scene_file, tmp_path):
     """piston.hold_frames: once at the target load the piston stays put for that many frames. Paired
-    with the moving run of the same seed over 6 seeds (15485863 + 1000 k): the held bed balances
+    with the moving run of the same seed over 6 seeds (15485863 + 1000 k; bench/SEEDS.md): the held bed balances
     to 1e-4 (2e-6 to 1.5e-4, against 4e-4 to 5e-3 moving), K moves by +1.0% +- 0.7%, and the wall
     shear relaxes: mu_mob falls by 0.062 +- 0.012 of mu_w (0.051 to 0.079), as the grains stop sliding."""
     out, moving, _ = small_run
     scene = tmp_path / "small_held.toml"
-    scene.write_text(small_scene_file.read_text().replace("target_stress_pa = 1.0e6", "target_stress_pa = 1.0e6\nhold_frames = 3")
-                     .replace("fit_frames = 2", "fit_frames = 3"))
+    scene.write_text(small_scene_file.read_text().replace("target_stress_pa = 1.0e6", "target_stress_pa = 1.0e6\nhold_frames = 5")
+                     .replace("fit_frames = 2", "fit_frames = 5"))
     proc = run_cli("run", scene, "--out", tmp_path / "run", "--quiet")
     assert proc.returncode == 0, proc.stderr[-2000:]
     import tubedem
@@ -145,7 +145,7 @@ def test_a_held_piston_stands_still_and_the_wall_stops_sliding(small_run, small_
     run = tubedem.open_run(tmp_path / "run")
     s = run.summary
     held = run.profiles.step > s["piston_held_from_step"]
-    assert held.sum() == 3 and np.ptp(run.piston_z_m[held]) == 0.0
+    assert held.sum() == 5 and np.ptp(run.piston_z_m[held]) == 0.0
     # the same bed and script up to the stop, bit for bit: the hold starts where the moving run stopped
     assert s["piston_held_from_step"] == int(tubedem.open_run(out).profiles.step.max())
     assert s["force_balance_rel_error"] < 4e-4                            # mean + 3 sd: 1e-4 + 3 x 6e-5

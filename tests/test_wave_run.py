@@ -52,7 +52,7 @@ def shock_run(tmp_path_factory):
 
 @pytest.mark.liggghts
 def test_front_speed_is_measured_and_meets_the_jump_conditions(shock_run):
-    """Bounds from 6 packing seeds of this scene (15485863 + 1000 k, k = 0..5; tubedem sweep --seeds 6),
+    """Bounds from 6 packing seeds of this scene (15485863 + 1000 k, k = 0..5; bench/seeds_bench.py, bench/SEEDS.md),
     each the seeds' mean deviation plus three standard deviations. The jump conditions are taken in
     their well-conditioned form: phi rises only from 0.555 to 0.576 here, so Us from the density jump,
     u_p phi1/(phi1 - phi0), turns a 0.01 error in phi into 50% (it ranged over 267-1060 m/s for a

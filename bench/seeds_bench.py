@@ -1,0 +1,135 @@
+#!/usr/bin/env python3
+"""Where the tests' bounds come from: 6 packing seeds of each engine test's scene.
+
+The scenes are the tests' own (tests/conftest.py SMALL_SCENE, the same held for 3 frames,
+tests/test_friction_run.py JANSSEN_SCENE, tests/test_wave_run.py SHOCK_SCENE, and that shock bed at
+phi0 = 0.46), each run for --seeds seeds (15485863 + 1000 k) through the sweep machinery, finished
+runs reused. Per scene: mean, standard deviation and range of the quantities the tests bound, and
+the wave jump conditions in both forms (docs/theory.md 2.4). Writes bench/SEEDS.md and bench/seeds.json.
+
+Usage: .venv/bin/python bench/seeds_bench.py [--seeds 6] [--jobs 2] [--out results/seeds]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "python"))
+sys.path.insert(0, str(ROOT / "tests"))
+
+from conftest import SMALL_SCENE  # noqa: E402
+from test_friction_run import JANSSEN_SCENE  # noqa: E402
+from test_wave_run import SHOCK_SCENE  # noqa: E402
+from tubedem.study.sweep import Sweep, plan  # noqa: E402
+
+SCENES = {
+    "moving": SMALL_SCENE,
+    "held": SMALL_SCENE.replace("target_stress_pa = 1.0e6\n", "target_stress_pa = 1.0e6\nhold_frames = 5\n")
+                       .replace("fit_frames = 2", "fit_frames = 5").replace('name = "small"', 'name = "small_held"'),
+    "janssen": JANSSEN_SCENE,
+    "shock": SHOCK_SCENE,
+    "shock_loose": SHOCK_SCENE.replace("solid_fraction = 0.55", "solid_fraction = 0.45")
+                              .replace("stroke_m = 0.0008      # the front reaches the end plate after about 0.9 mm",
+                                       "stroke_m = 0.005").replace('name = "tiny_shock"', 'name = "tiny_shock_loose"'),
+}
+FRICTION = ("friction_length_rel_error", "friction_length_mobilised_rel_error", "K", "mu_mobilised",
+            "friction_length_fit_m", "force_balance_rel_error")
+
+
+def stats(v) -> dict:
+    v = np.asarray([x for x in v if x is not None], float)
+    return {"mean": float(v.mean()), "sd": float(v.std(ddof=1)), "min": float(v.min()), "max": float(v.max()), "n": int(v.size)}
+
+
+def measure(name: str, summaries: list[dict]) -> dict:
+    out = {}
+    if name.startswith("shock"):
+        for s in summaries:
+            us, up = s["wave_speed_m_s"], s["wave_particle_velocity_m_s"]
+            f0, f1, rho = s["wave_solid_fraction_ahead"], s["wave_solid_fraction_behind"], s["density_kg_m3"]
+            s["_phi1_minus_mass"] = f1 - f0 * us / (us - up)
+            s["_sigma_over_momentum_minus_1"] = s["wave_sigma_zz_behind_pa"] / (rho * f0 * us * up) - 1
+            s["_up_over_piston_minus_1"] = up / s["piston_speed_m_s"] - 1
+        keys = ("wave_speed_m_s", "wave_speed_mass_balance_m_s", "wave_solid_fraction_ahead", "wave_solid_fraction_behind",
+                "_phi1_minus_mass", "_sigma_over_momentum_minus_1", "_up_over_piston_minus_1", "wave_speed_stderr_m_s")
+    else:
+        for s in summaries:
+            s["_mu_ratio"] = s["mu_mobilised"] / s["mu_w"]
+            lo, hi = s.get("friction_length_fit_ci95_m") or (None, None)
+            s["_ci_width"] = (hi - lo) / s["friction_length_fit_m"] if lo is not None else None
+        keys = (*FRICTION, "_mu_ratio", "_ci_width")
+    for k in keys:
+        vals = [s.get(k) for s in summaries if isinstance(s.get(k), (int, float))]
+        if len(vals) >= 2:
+            out[k] = stats(vals)
+    return out
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", type=int, default=6)
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--out", default=str(ROOT / "results" / "seeds"))
+    args = ap.parse_args()
+    report = {}
+    for name, text in SCENES.items():
+        out = Path(args.out) / name
+        out.mkdir(parents=True, exist_ok=True)
+        scene = out / f"{name}.toml"
+        scene.write_text(text)
+        key = "friction.tube_wall"
+        value = 0.0 if name.startswith("shock") else 0.3
+        done = Sweep(plan(scene, {key: [value]}, args.seeds), out).run(jobs=args.jobs, echo=lambda m: print(m, file=sys.stderr))
+        summaries = [p.summary for p in done if p.status in ("done", "skipped")]
+        report[name] = {"runs": len(summaries), "seeds": [p.seed for p in done], **measure(name, summaries)}
+    # the analysis variations on the Janssen bed (tests/test_friction_run.py): the largest move of each quantity
+    import tubedem
+    from tubedem.analysis.robustness import analysis_variations
+
+    moves = {}
+    for p in Sweep(plan(Path(args.out) / "janssen" / "janssen.toml", {"friction.tube_wall": [0.3]}, args.seeds),
+                   Path(args.out) / "janssen").points:
+        run = tubedem.open_run(Path(args.out) / "janssen" / "runs" / p.label)
+        s, d = run.summary, run.summary["particle_diameter_m"]
+        r = analysis_variations(run.dump_paths()[-3:], run.section, run.piston_z_m[-3:], lid_z_m=s["bed_length_m"],
+                                particle_diameter_m=d, delta_m=s["delta_m"], mu_w=s["mu_w"],
+                                reference_width_d=s["slice_width_m"] / d, frame_counts=(2, 3), reference_frames=s["fit_frames"])
+        for q, v in r.largest_shift_over_half_width().items():
+            moves.setdefault(q, []).append(v)
+    report["janssen_analysis_variations"] = {"runs": len(moves.get("K", [])),
+                                             **{f"largest_move_over_half_width_{q}": stats(v) for q, v in moves.items()}}
+    # held against moving, seed by seed (tests/test_run.py's hold test)
+    by_seed = {}
+    for name in ("moving", "held"):
+        for p in Sweep(plan(Path(args.out) / name / f"{name}.toml", {"friction.tube_wall": [0.3]}, args.seeds),
+                       Path(args.out) / name).points:
+            s = json.loads((Path(args.out) / name / "runs" / p.label / "summary.json").read_text())
+            by_seed.setdefault(p.seed, {})[name] = s
+    pairs = [v for v in by_seed.values() if len(v) == 2]
+    report["held_against_moving"] = {
+        "runs": len(pairs),
+        "mu_mobilised_change_over_mu_w": stats([(v["held"]["mu_mobilised"] - v["moving"]["mu_mobilised"]) / v["held"]["mu_w"] for v in pairs]),
+        "K_ratio_minus_1": stats([v["held"]["K"] / v["moving"]["K"] - 1 for v in pairs]),
+        "friction_length_fit_ratio_minus_1": stats([v["held"]["friction_length_fit_m"] / v["moving"]["friction_length_fit_m"] - 1 for v in pairs])}
+    (ROOT / "bench" / "seeds.json").write_text(json.dumps(report, indent=1) + "\n")
+    lines = ["# The seed spreads behind the tests' bounds", "",
+             f"Measured by `bench/seeds_bench.py` ({args.seeds} seeds a scene, finished runs reused): the engine tests' "
+             "scenes, each bound in the tests set from these numbers (mean plus three standard deviations unless the "
+             "test says otherwise).", ""]
+    for name, r in report.items():
+        lines += [f"## {name} ({r['runs']} runs)", "", "| quantity | mean | sd | min | max |", "|---|---|---|---|---|"]
+        lines += [f"| {k.lstrip('_')} | {v['mean']:.4g} | {v['sd']:.3g} | {v['min']:.4g} | {v['max']:.4g} |"
+                  for k, v in r.items() if isinstance(v, dict)]
+        lines.append("")
+    (ROOT / "bench" / "SEEDS.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
