@@ -112,7 +112,7 @@ def write_report(h, wall, seeds, failed, timing) -> None:
                if p.get("continuum") else "- | - |"))
     lines += ["", "Mass residual: (phi1 - phi0 Us/(Us - up))/phi1; momentum residual: (sigma - rho_s phi0 Us up)/sigma. "
               "Continuum: the zero-friction shock of Hill & Kapila section 4.1 on the bed's own compaction law "
-              "(bench/scenes/hugoniot_law.toml, slow runs of the same beads to 100 MPa, `tubedem law`) at the "
+              "(bench/scenes/hugoniot_law.toml, slow runs of the same beads to 15 MPa, `tubedem law`) at the "
               "measured up, with the DEM's difference from it in brackets.", "",
               "## Fits over every run", "", f"- Us = c0 + s up: {_fmt(lf)}", f"- Us = A up^n: {_fmt(pf)}", "",
               "Borg & Vogler found Us = 1.410 up + 399 m/s for their mesoscale WC and 1.456 up + 452.8 m/s for the "
