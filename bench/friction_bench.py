@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 import time
 from pathlib import Path
@@ -60,11 +59,12 @@ def measure(run_dir: Path, mu_eff) -> dict:
     def table(frames):
         return window_table(slices_of(run), run.piston_z_m, exclude_piston_m=2 * d, exclude_end_m=2 * d, frames=frames)
 
-    ci = bootstrap(table(n), **theory)
-    parts = error_parts(table(n), **theory)
+    fitted = table(n)
+    ci = bootstrap(fitted, **theory)
+    parts = error_parts(fitted, **theory)
     widths = {}
     for k in ((1, 2, 4) if held else (2, 4)):
-        lo, hi = bootstrap(table(k), **theory)["friction_length_fit_m"]
+        lo, hi = (ci if k == n else bootstrap(table(k), **theory))["friction_length_fit_m"]
         widths[k] = (hi - lo) / s["friction_length_fit_m"]
     last = 4
     rob = analysis_variations(run.dump_paths()[-last:], run.section, run.piston_z_m[-last:], lid_z_m=s["bed_length_m"],
@@ -87,8 +87,6 @@ def measure(run_dir: Path, mu_eff) -> dict:
             "parts": parts, "dominant": dominant_part(parts), "width_by_frames": widths,
             "robust_shift_over_half_width": rob.largest_shift_over_half_width(), "robust_all_within": rob.all_within,
             "robust_by_axis": by_axis,
-            "robust_worst": max(rob.variations, key=lambda v: max(abs(v.shift[q]) / h for q, h in rob.half_width.items()
-                                                                    if h > 0)).__dict__ | {"values": None, "shift": None},
             "piston_wall_s": s["stage_wall_time_s"]["piston"]}
 
 
@@ -143,14 +141,6 @@ def _run_table(rows) -> list[str]:
 
 def _summary_line(rows, how) -> str:
     n = len(rows)
-    worst = {k: max(r["robust_shift_over_half_width"][k] for r in rows) for k in rows[0]["robust_shift_over_half_width"]}
-    by_est = {}
-    for r in rows:
-        w = r["robust_worst"]
-        by_est[(w["estimator"], w["frames"] != r["fit_frames"])] = by_est.get((w["estimator"], w["frames"] != r["fit_frames"]), 0) + (not r["robust_all_within"])
-    causes = ", ".join(f"{c} by the {'median' if e == 'median' else 'weighted'} estimator{' with other frames' if f else ''}"
-                       for (e, f), c in sorted(by_est.items()) if c)
-    del causes, worst
     axes = []
     for axis in rows[0]["robust_by_axis"]:
         m = {q: [r["robust_by_axis"][axis][q] for r in rows] for q in rows[0]["robust_by_axis"][axis]}

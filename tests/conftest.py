@@ -60,6 +60,16 @@ def run_cli(*args, cwd=ROOT, timeout=600):
                           capture_output=True, text=True, timeout=timeout)
 
 
+def run_scene(text: str, directory: Path, name: str) -> Path:
+    """Write scene ``text`` to ``directory/<name>.toml``, run it quietly into ``directory/run`` (asserting
+    it finished) and return the run directory."""
+    scene = directory / f"{name}.toml"
+    scene.write_text(text)
+    proc = run_cli("run", scene, "--out", directory / "run", "--quiet")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return directory / "run"
+
+
 @pytest.fixture(scope="session")
 def small_scene_file(tmp_path_factory) -> Path:
     p = tmp_path_factory.mktemp("scene") / "small.toml"

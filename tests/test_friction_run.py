@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import tubedem
-from conftest import run_cli
+from conftest import run_scene
 from tubedem.analysis.robustness import analysis_variations
 
 pytestmark = pytest.mark.liggghts
@@ -56,11 +56,7 @@ fit_frames = 2
 
 @pytest.fixture(scope="module")
 def moving_run(tmp_path_factory):
-    d = tmp_path_factory.mktemp("janssen")
-    (d / "janssen.toml").write_text(JANSSEN_SCENE)
-    proc = run_cli("run", d / "janssen.toml", "--out", d / "run", "--quiet")
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    return tubedem.open_run(d / "run")
+    return tubedem.open_run(run_scene(JANSSEN_SCENE, tmp_path_factory.mktemp("janssen"), "janssen"))
 
 
 def test_the_friction_length_against_janssen_with_its_interval(moving_run):

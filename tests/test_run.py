@@ -11,7 +11,7 @@ import pytest
 from tubedem.io.dumps import read_dump
 from tubedem.packing.shrink import max_overlap_over_radius
 from tubedem.io.datafile import read_data
-from conftest import run_cli
+from conftest import run_scene
 
 pytestmark = pytest.mark.liggghts
 
@@ -113,11 +113,8 @@ def test_binary_frames_give_the_same_analysis_bit_for_bit(small_run, small_scene
     """output.dump_format = 'binary': LIGGGHTS writes dump.<step>.bin (8-byte doubles, no text) and the
     same scene's profiles and fit are those of the text frames, byte for byte."""
     out, summary, _ = small_run
-    scene = tmp_path / "small_bin.toml"
-    scene.write_text(small_scene_file.read_text().replace("fit_frames = 2", 'fit_frames = 2\ndump_format = "binary"'))
-    proc = run_cli("run", scene, "--out", tmp_path / "run", "--quiet")
-    assert proc.returncode == 0, proc.stderr[-2000:]
-    b = tmp_path / "run"
+    b = run_scene(small_scene_file.read_text().replace("fit_frames = 2", 'fit_frames = 2\ndump_format = "binary"'),
+                  tmp_path, "small_bin")
     assert sorted(p.suffix for p in (b / "dumps").iterdir()) == [".bin"] * summary["frames"] + [".txt"]  # + columns.txt
     assert (b / "profiles.csv").read_bytes() == (out / "profiles.csv").read_bytes()
     binary = json.loads((b / "summary.json").read_text())
@@ -135,14 +132,11 @@ def test_a_held_piston_stands_still_and_the_wall_stops_sliding(small_run, small_
     to 1e-4 (2e-6 to 1.5e-4, against 4e-4 to 5e-3 moving), K moves by +1.0% +- 0.7%, and the wall
     shear relaxes: mu_mob falls by 0.062 +- 0.012 of mu_w (0.051 to 0.079), as the grains stop sliding."""
     out, moving, _ = small_run
-    scene = tmp_path / "small_held.toml"
-    scene.write_text(small_scene_file.read_text().replace("target_stress_pa = 1.0e6", "target_stress_pa = 1.0e6\nhold_frames = 5")
-                     .replace("fit_frames = 2", "fit_frames = 5"))
-    proc = run_cli("run", scene, "--out", tmp_path / "run", "--quiet")
-    assert proc.returncode == 0, proc.stderr[-2000:]
     import tubedem
 
-    run = tubedem.open_run(tmp_path / "run")
+    run = tubedem.open_run(run_scene(small_scene_file.read_text().replace(
+        "target_stress_pa = 1.0e6", "target_stress_pa = 1.0e6\nhold_frames = 5").replace("fit_frames = 2", "fit_frames = 5"),
+        tmp_path, "small_held"))
     s = run.summary
     held = run.profiles.step > s["piston_held_from_step"]
     assert held.sum() == 5 and np.ptp(run.piston_z_m[held]) == 0.0

@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from conftest import run_cli
+from conftest import run_scene
 
 SHOCK_SCENE = """
 [scene]
@@ -43,11 +43,8 @@ frames = 40
 
 @pytest.fixture(scope="module")
 def shock_run(tmp_path_factory):
-    d = tmp_path_factory.mktemp("shock")
-    (d / "shock.toml").write_text(SHOCK_SCENE)
-    proc = run_cli("run", d / "shock.toml", "--out", d / "run", "--quiet")
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    return d / "run", json.loads((d / "run" / "summary.json").read_text())
+    run = run_scene(SHOCK_SCENE, tmp_path_factory.mktemp("shock"), "shock")
+    return run, json.loads((run / "summary.json").read_text())
 
 
 @pytest.mark.liggghts

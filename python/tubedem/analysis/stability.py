@@ -35,7 +35,7 @@ import numpy as np
 
 from tubedem.analysis.base import FrameAnalysis, Results
 from tubedem.analysis.contact_step import contact_step_numbers, frame_contacts
-from tubedem.geometry import Section
+from tubedem.geometry import Section, piston_face_z_m
 from tubedem.io.atomic import write_text_atomic
 from tubedem.io.dumps import Frame
 from tubedem.io.logs import Log
@@ -228,8 +228,7 @@ class InstrumentAnalysis(FrameAnalysis):
         st, rows = self.setup, self.results.rows
         t0 = time.perf_counter()
         t = step * st.dt_s
-        moving = step if st.piston_held_from_step is None else min(step, st.piston_held_from_step)
-        zp = st.lid_z_m - st.piston_speed_m_s * moving * st.dt_s
+        zp = float(piston_face_z_m(step, st.lid_z_m, st.piston_speed_m_s, st.dt_s, st.piston_held_from_step))
         x, y, z, r = frame["x"], frame["y"], frame["z"], frame["radius"]
         nonfinite = int(sum(int((~np.isfinite(a)).sum()) for a in frame.columns.values()))
         with np.errstate(invalid="ignore"):

@@ -21,6 +21,7 @@ import glob
 import gzip
 import heapq
 import os
+import re
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -335,12 +336,16 @@ def iter_dumps(paths_or_glob: PathLike | Iterable[PathLike], lazy: bool = True,
         frame = fr = None          # one frame in memory: the consumer's, not a stale reference here too
 
 
+def frame_step(path: PathLike) -> int:
+    """The step in a frame file's name (``dump.<step>.txt``), -1 when it has none."""
+    m = _STEP_IN_NAME.search(Path(path).name)
+    return int(m.group(1)) if m else -1
+
+
+_STEP_IN_NAME = re.compile(r"\.(\d+)\.")
+
+
 def frame_files(directory: PathLike) -> list[Path]:
     """The frames ``dump.<step>.txt`` or ``dump.<step>.bin`` of a directory, in step order."""
-    def step(p: Path) -> int:
-        try:
-            return int(p.name.split(".")[1])
-        except (IndexError, ValueError):
-            return -1
-    paths = [p for p in Path(directory).glob("dump.*") if p.suffix in FRAME_SUFFIXES and step(p) >= 0]
-    return sorted(paths, key=lambda p: (step(p), p.name))
+    paths = [p for p in Path(directory).glob("dump.*") if p.suffix in FRAME_SUFFIXES and frame_step(p) >= 0]
+    return sorted(paths, key=lambda p: (frame_step(p), p.name))

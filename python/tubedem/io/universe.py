@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import json
 import os
-import re
 from collections.abc import Iterable
 from pathlib import Path
 
@@ -32,18 +31,12 @@ from MDAnalysis.coordinates.base import ReaderBase
 from MDAnalysis.lib.util import store_init_arguments
 
 from tubedem.io.datafile import read_data
-from tubedem.io.dumps import DumpError, Frame, frame_files, read_dump
+from tubedem.io.dumps import DumpError, Frame, frame_files, frame_step, read_dump
 
 __all__ = ["DumpFramesReader", "dump_paths", "timestep_frame", "universe"]
 
 POSITION_COLUMNS = ("x", "y", "z")
 VELOCITY_COLUMNS = ("vx", "vy", "vz")
-_STEP_IN_NAME = re.compile(r"\.(\d+)\.")
-
-
-def _step_of(path: Path) -> int:
-    m = _STEP_IN_NAME.search(path.name)
-    return int(m.group(1)) if m else -1
 
 
 def dump_paths(source) -> list[Path]:
@@ -157,7 +150,7 @@ class DumpFramesReader(ReaderBase):
         """Time between the first two frames, from the steps in the file names (needs ``dt_s``)."""
         if self.dt_s is None or self.n_frames < 2:
             raise AttributeError("dt")
-        return (_step_of(self._paths[1]) - _step_of(self._paths[0])) * float(self.dt_s)
+        return (frame_step(self._paths[1]) - frame_step(self._paths[0])) * float(self.dt_s)
 
     def close(self):
         pass

@@ -19,7 +19,7 @@ import numpy as np
 
 from tubedem import __version__
 from tubedem.analysis.base import run_analyses
-from tubedem.analysis.friction import fit_slices, window_table
+from tubedem.analysis.friction import fit_friction_length, window_table
 from tubedem.analysis.friction_error import bootstrap, dominant_part, error_parts, estimate, uniformity
 from tubedem.analysis.slices import SliceAverager, write_profiles_csv
 from tubedem.analysis.stability import GrainMaterial, InstrumentAnalysis, Instruments, Limits, StabilitySetup, thermo_rows
@@ -115,8 +115,10 @@ class Measurements:
         window = {"exclude_piston_m": out.fit_exclude_piston_m or 2.0 * d,
                   "exclude_end_m": out.fit_exclude_end_m or 2.0 * d, "frames": out.fit_frames}
         theory = {"delta_m": self.section.delta_m, "mu_w": self.scene.friction.tube_wall}
-        fit = {**fit_slices(res, z_p, **window, **theory).as_dict(), "fit_frames": min(out.fit_frames, len(z_p))}
         table = window_table(res, z_p, **window)
+        fit = fit_friction_length(*table.flat(), **theory, x_min_m=window["exclude_piston_m"],
+                                  x_max_m=float(z_p[-1] - window["exclude_end_m"])).as_dict()
+        fit["fit_frames"] = min(out.fit_frames, len(z_p))
         try:
             ci = bootstrap(table, **theory)
         except ValueError as exc:            # too few loaded slices for a bootstrap: no interval
