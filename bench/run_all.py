@@ -8,7 +8,7 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 BENCHES = ["effects_bench.py", "packing_bench.py", "accuracy_bench.py", "instruments_bench.py", "mobilisation_bench.py",
-           "friction_bench.py", "seeds_bench.py", "hugoniot_bench.py", "scale_bench.py", "overhead_bench.py"]
+           "friction_bench.py", "seeds_bench.py", "hugoniot_bench.py", "scale_bench.py", "overhead_bench.py", "pour_bench.py"]
 
 if __name__ == "__main__":
     rc = 0

@@ -147,3 +147,20 @@ def test_json_and_plot(tmp_path):
     assert len(back["axial"]["raw"]) == len(back["axial"]["z_m"])
     png = plot_packing(st, tmp_path / "packing.png")
     assert png.stat().st_size > 10_000 and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.parametrize("log_sigma", [0.0, 0.4])
+def test_pair_search_in_two_halves_finds_each_pair_once(log_sigma):
+    """The two-thread search (cut at the median z) finds the pairs of the one-tree search, each once,
+    for one size class and several."""
+    from tubedem.packing.stats import near_pairs
+    rng = np.random.default_rng(7)
+    n = 20000
+    pos = rng.uniform(0.0, 1.0, (n, 3)) * [0.02, 0.02, 0.2]
+    r = np.full(n, 4e-4) if log_sigma == 0 else rng.lognormal(np.log(3e-4), log_sigma, n)
+    for extra in (0.0, 1e-4):
+        one = near_pairs(pos, r, extra)
+        two = near_pairs(pos, r, extra, halves=2)
+        key = lambda ij: set(zip(np.minimum(*ij).tolist(), np.maximum(*ij).tolist()))
+        assert len(two[0]) == len(one[0]) > 1000
+        assert key(two) == key(one) and len(key(two)) == len(two[0])

@@ -296,6 +296,39 @@ def test_frame_analysis_base_and_results():
         FrameAnalysis().run(frames)
 
 
+def test_threaded_and_prefetched_pass_gives_the_serial_results():
+    """Analyses fed side by side on threads, with the next frame read ahead, see the frames in order
+    and give the serial pass's numbers bit for bit; an analysis that fails raises in the caller."""
+    from tubedem.analysis.base import run_analyses
+
+    class Order(FrameAnalysis):
+        def _prepare(self):
+            self.results.steps = []
+
+        def _single_frame(self, frame):
+            self.results.steps.append(frame.timestep)
+
+    frames = [random_bed(400, seed) for seed in range(6)]
+    for k, f in enumerate(frames):
+        f.timestep = 10 * k
+    edges = np.linspace(0.0, 0.05, 11)
+    serial = run_analyses(iter(frames), SliceAverager(SECTION, edges), Order(), threads=1)
+    for threads, prefetch in ((2, False), (2, True), (1, True), (3, True)):
+        got = run_analyses(iter(frames), SliceAverager(SECTION, edges), Order(), threads=threads, prefetch=prefetch)
+        assert got[1].results.steps == [0, 10, 20, 30, 40, 50]
+        assert got[0].results.keys() == serial[0].results.keys()
+        for name, value in serial[0].results.items():
+            assert np.array_equal(got[0].results[name], value, equal_nan=True), name
+
+    class Boom(FrameAnalysis):
+        def _single_frame(self, frame):
+            if frame.timestep == 20:
+                raise ValueError("frame 20")
+
+    with pytest.raises(ValueError, match="frame 20"):
+        run_analyses(iter(frames), Order(), Boom(), threads=2, prefetch=True)
+
+
 def test_large_frame_is_fast():
     n = 100_000
     rng = np.random.default_rng(0)

@@ -98,6 +98,7 @@ SCHEMA: tuple[Key, ...] = (
     Key("pour", "friction", float, 0.0, "Grain and wall friction while pouring (Borg & Vogler pour frictionless).", lo=0, hi=10),
     Key("pour", "gravity_m_s2", float, 9.81, "Gravity while pouring, along -z.", "m/s^2", lo=0, lo_open=True, hi=1e4),
     Key("pour", "rest_speed_m_s", float, 0.002, "The bed is at rest when the rms grain speed falls below this.", "m/s", lo=0, lo_open=True, hi=1e3),
+    Key("pour", "processor_grid", str, "across", "How LIGGGHTS splits the pour's box over its MPI processes: 'across' the tube (processors * * 1: the poured bed ends in the lowest third of the box, where a split along the tube leaves all but one process idle), 'auto' (LIGGGHTS' own choice, along the box's longest side).", choices=("across", "auto")),
     Key("pour", "max_time_s", float, 2.0, "Give up pouring (error) after this much simulated time.", "s", lo=0, lo_open=True, hi=1e3),
 
     Key("perturb", "speed_m_s", float, 0.1, "Speed of the random velocity given to every grain after shrinking.", "m/s", lo=0, hi=1e4),

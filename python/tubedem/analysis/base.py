@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Iterable
+from concurrent.futures import ThreadPoolExecutor
 
 from tubedem.io.dumps import Frame, iter_dumps
 
@@ -77,11 +78,18 @@ class FrameAnalysis:
         pass
 
 
-def run_analyses(frames: Iterable | Frame | str | os.PathLike, *analyses: FrameAnalysis) -> tuple[FrameAnalysis, ...]:
-    """One pass over ``frames`` feeding each frame to every analysis in turn; returns the analyses.
+def run_analyses(frames: Iterable | Frame | str | os.PathLike, *analyses: FrameAnalysis,
+                 threads: int | None = None, prefetch: bool = False) -> tuple[FrameAnalysis, ...]:
+    """One pass over ``frames`` feeding each frame to every analysis; returns the analyses.
 
     ``frames`` is an iterable (a generator such as :func:`~tubedem.io.dumps.iter_dumps` is consumed
     once, a frame at a time), one :class:`~tubedem.io.dumps.Frame`, or a dump path or glob.
+    With several analyses, each frame is fed to them side by side on ``threads`` threads (default:
+    the cores this process may use): the heavy work (cKDTree searches, numpy reductions) releases
+    the GIL, and every analysis still sees the frames in order, so the results are those of the
+    serial pass. Analyses only read the frame. A frame is released before the next is read (one
+    frame in memory), unless ``prefetch``: then the next frame is read while this one is analysed,
+    two frames in memory, for frames small enough that two cost little (the caller decides).
     """
     if isinstance(frames, Frame):
         frames = [frames]
@@ -89,10 +97,32 @@ def run_analyses(frames: Iterable | Frame | str | os.PathLike, *analyses: FrameA
         frames = iter_dumps(frames)
     for a in analyses:
         a._begin()
-    for frame in frames:
-        for a in analyses:
-            a._feed(frame)
-        del frame                   # released before the next frame is read: one frame in memory
+    workers = min(len(analyses), threads if threads is not None else _usable_cores())
+    if workers > 1 or prefetch:
+        it = iter(frames)
+        with ThreadPoolExecutor(workers + int(prefetch), thread_name_prefix="tubedem-analysis") as pool:
+            ahead = pool.submit(next, it, _END) if prefetch else None
+            while (frame := ahead.result() if prefetch else next(it, _END)) is not _END:
+                if prefetch:
+                    ahead = pool.submit(next, it, _END)
+                for job in [pool.submit(a._feed, frame) for a in analyses]:
+                    job.result()          # in order; the first failure is raised here
+                del frame
+    else:
+        for frame in frames:
+            for a in analyses:
+                a._feed(frame)
+            del frame                   # released before the next frame is read: one frame in memory
     for a in analyses:
         a._conclude()
     return analyses
+
+
+_END = object()
+
+
+def _usable_cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:          # not on Linux
+        return os.cpu_count() or 1

@@ -22,6 +22,8 @@ from tubedem.geometry import Section
 from tubedem.io.dumps import Frame
 from tubedem.packing.stats import near_pairs
 
+SPLIT_SEARCH_GRAINS = 20000     # from this many grains the pair search runs as two halves on two threads
+
 __all__ = ["Contacts", "contact_step_numbers", "frame_contacts"]
 
 
@@ -48,7 +50,7 @@ def frame_contacts(frame: Frame, section: Section, piston_z_m: float) -> Contact
     ok = np.isfinite(x) & np.isfinite(y) & np.isfinite(z)
     x, y, z, r = x[ok], y[ok], z[ok], r[ok]
     pts = np.column_stack([x, y, z])
-    i, j = near_pairs(pts, r)
+    i, j = near_pairs(pts, r, halves=2 if len(r) >= SPLIT_SEARCH_GRAINS else 1)
     d = r[i] + r[j] - np.linalg.norm(pts[i] - pts[j], axis=1)
     parts = [(i, j, d, r[i] * r[j] / (r[i] + r[j]), np.minimum(r[i], r[j]))]
     grains = np.arange(len(r))

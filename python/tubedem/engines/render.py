@@ -169,8 +169,13 @@ def render_stage(scene: Scene, stage: str, values: dict, restart_file: str | Non
     if restart_file:
         body += [f"read_restart {restart_file}", "include inputs/inc.reread"]
     elif stage == "pour":
-        body += ["region domain block -${box_half} ${box_half} -${box_half} ${box_half} -0.0001 ${box_height} units box",
-                 "create_box 4 domain"]
+        body += ["region domain block -${box_half} ${box_half} -${box_half} ${box_half} -0.0001 ${box_height} units box"]
+        grid = scene.pour.processor_grid
+        if grid not in ("across", "auto"):
+            raise ValueError(f"pour.processor_grid = {grid!r}; allowed: 'across', 'auto'")
+        if grid == "across":        # the bed settles in the lowest third of the tall box
+            body.append("processors * * 1")
+        body.append("create_box 4 domain")
     else:
         body += ["read_data ${data}"]
     body += ["neighbor      ${skin} bin", "neigh_modify  delay 0", ""]

@@ -18,6 +18,7 @@ from __future__ import annotations
 import json
 import math
 import os
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -41,34 +42,42 @@ def _size_classes(r, ratio=1.5):
     return [np.flatnonzero(k == c) for c in np.unique(k)]
 
 
-def near_pairs(pos, r, extra_m: float = 0.0, classes=None):
+def near_pairs(pos, r, extra_m: float = 0.0, classes=None, halves: int = 1):
     """All pairs (i, j), i != j, with |x_i - x_j| < r_i + r_j + extra_m.
 
     Grains are grouped in size classes (radii within a factor 1.5) and each pair of classes is
     searched with its own cutoff (cKDTree), so wide size distributions do not blow up the search.
+    With ``halves`` = 2 the bed is cut at its median z and each half is searched on its own thread
+    (cKDTree releases the GIL), a pair across the cut counted once in the lower half; the pairs and
+    their order depend on ``halves`` only, not on the cores there are.
     """
     pos = np.asarray(pos, float)
     r = np.asarray(r, float)
     if pos.shape[0] < 2:
         return np.empty(0, np.int64), np.empty(0, np.int64)
     classes = _size_classes(r) if classes is None else classes
-    trees = [(idx, cKDTree(pos[idx]), float(r[idx].max())) for idx in classes if idx.size]
-    ii, jj = [], []
-    for a in range(len(trees)):
-        ia, ta, ra = trees[a]
-        for b in range(a, len(trees)):
-            ib, tb, rb = trees[b]
+    groups = [(idx, float(r[idx].max())) for idx in classes if idx.size]
+    jobs = [(a, b) for a in range(len(groups)) for b in range(a, len(groups))]
+    z_cut = float(np.median(pos[:, 2])) if halves == 2 else None
+
+    def search(part):
+        """The pairs of every class pair in one half (part 0 below the cut, 1 above) or everywhere."""
+        ii, jj = [], []
+        for a, b in jobs:
+            (ia, ra), (ib, rb) = groups[a], groups[b]
             cut = ra + rb + extra_m
-            if a == b:
-                p = ta.query_pairs(cut, output_type="ndarray")
-                if len(p):
-                    ii.append(ia[p[:, 0]])
-                    jj.append(ia[p[:, 1]])
-            else:
-                m = ta.sparse_distance_matrix(tb, cut, output_type="ndarray")
-                if len(m):
-                    ii.append(ia[m["i"]])
-                    jj.append(ib[m["j"]])
+            i, j = _class_pairs(pos, ia, ib, cut, a == b, z_cut, part)
+            ii.append(i)
+            jj.append(j)
+        return ii, jj
+
+    if z_cut is None:
+        ii, jj = search(None)
+    else:
+        with ThreadPoolExecutor(2, thread_name_prefix="tubedem-pairs") as pool:
+            (ii0, jj0), (ii1, jj1) = pool.map(search, (0, 1))
+        ii, jj = ii0 + ii1, jj0 + jj1
+    ii, jj = [a for a in ii if len(a)], [b for b in jj if len(b)]     # i and j of a search: one length
     if not ii:
         return np.empty(0, np.int64), np.empty(0, np.int64)
     i = np.concatenate(ii)
@@ -76,6 +85,36 @@ def near_pairs(pos, r, extra_m: float = 0.0, classes=None):
     d = np.linalg.norm(pos[i] - pos[j], axis=1)
     keep = d < r[i] + r[j] + extra_m
     return i[keep], j[keep]
+
+
+def _class_pairs(pos, ia, ib, cut, same, z_cut, part):
+    """Pairs of grains ``ia`` x ``ib`` (indices into ``pos``) closer than ``cut``; with ``z_cut``,
+    those whose ``ia`` grain is in half ``part`` (for one class: the lower half keeps a pair with
+    one grain below the cut, the upper half a pair with both above)."""
+    none = (np.empty(0, np.int64), np.empty(0, np.int64))
+    if z_cut is not None:
+        za, zb = pos[ia, 2], pos[ib, 2]
+        if same:
+            keep_a = za < z_cut + cut if part == 0 else za >= z_cut
+            ia = ia[keep_a]
+            own = pos[ia, 2] < z_cut if part == 0 else None
+        else:
+            ia = ia[za < z_cut] if part == 0 else ia[za >= z_cut]
+            ib = ib[zb < z_cut + cut] if part == 0 else ib[zb >= z_cut - cut]
+    if ia.size == 0 or ib.size == 0:
+        return none
+    ta = cKDTree(pos[ia])
+    if same:
+        p = ta.query_pairs(cut, output_type="ndarray")
+        if not len(p):
+            return none
+        if z_cut is not None and part == 0:
+            p = p[own[p[:, 0]] | own[p[:, 1]]]
+        return ia[p[:, 0]], ia[p[:, 1]]
+    m = ta.sparse_distance_matrix(cKDTree(pos[ib]), cut, output_type="ndarray")
+    if not len(m):
+        return none
+    return ia[m["i"]], ib[m["j"]]
 
 
 # --------------------------------------------------------------------------- exact areas

@@ -36,6 +36,9 @@ from tubedem.timestep import step_fractions
 CI_KEYS = {"friction_length_fit_ci95_m": "friction_length_fit_m", "friction_length_theory_ci95_m": "friction_length_theory_m",
            "K_ci95": "K", "mu_mobilised_ci95": "mu_mobilised"}
 
+# frames up to this size (a dump file) are read one ahead of the analyses: two frames in memory then
+PREFETCH_MAX_FRAME_BYTES = 64 * 2**20
+
 # the effects that dissipate energy: with none on, the energy budget must close by itself
 DISSIPATIVE_EFFECTS = ("damping", "grain_friction", "tube_wall_friction", "piston_friction", "end_plate_friction",
                        "rolling_resistance", "cohesion")
@@ -80,7 +83,8 @@ class Measurements:
             from tqdm.auto import tqdm
 
             frames = tqdm(frames, total=len(files), desc="  analysis", unit="frame", file=sys.stderr, dynamic_ncols=True)
-        run_analyses(frames, *(a for a in (slicer, instruments) if a is not None))
+        small = max((f.stat().st_size for f in files), default=0) <= PREFETCH_MAX_FRAME_BYTES
+        run_analyses(frames, *(a for a in (slicer, instruments) if a is not None), prefetch=small)
         res = slicer.results
         write_profiles_csv(res, self.out / "profiles.csv", time_per_step_s=self.bed.dt_s, columns=profile_columns(on))
         z_p = self.piston.face_z_m(res.timesteps, lid, s.piston.speed_m_s, self.bed.dt_s)
