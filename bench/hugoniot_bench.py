@@ -1,18 +1,20 @@
 #!/usr/bin/env python3
 """The measured granular Hugoniot of a glass bed: Us against up over piston speeds 2.5-20 m/s.
 
-Around bench/scenes/hugoniot_base.toml (about 20,000 glass beads at 63 GPa, relaxation-packed to
-phi0 = 0.55, frictionless: the zero-friction shock of Hill & Kapila section 4.1), --seeds packing
-seeds per speed, through the sweep machinery. Each speed gets a stroke that stops the piston before
+Around bench/scenes/hugoniot_base.toml (--bed short: about 20,000 glass beads at 63 GPa,
+relaxation-packed to phi0 = 0.55 in a 96 mm bed, frictionless: the zero-friction shock of Hill &
+Kapila section 4.1) or bench/scenes/hugoniot_long.toml (--bed long: the same beads, 300 mm long,
+where the front leaves a steady state behind it), --seeds packing seeds per speed, through the
+sweep machinery, with the front's structure per speed (summary.json wave_structure). Each speed gets a stroke that stops the piston before
 the front reaches the end plate (0.8 of the bed at the Us a sonic-vacuum estimate gives), so the
 frames track the front over most of the bed. 40 m/s is the top: the Hertz overlap of a 40 m/s
 impact is 4% of a radius, and the stability instruments refuse 5%. The points, the fits (Us = c0 +
 s up and Us = A up^n, n = 1/5 for a Hertzian bed at jamming, Gomez et al. 2012) and the jump
-residuals are `tubedem hugoniot`'s (tubedem.study.hugoniot). Writes bench/HUGONIOT.md,
-bench/hugoniot.json and the two figures into bench/figures/; the sweep wall time at --jobs 1 and 2
+residuals are `tubedem hugoniot`'s (tubedem.study.hugoniot). Writes bench/HUGONIOT.md (HUGONIOT_LONG.md),
+bench/hugoniot.json (hugoniot_long.json) and the two figures into bench/figures/; the sweep wall time at --jobs 1 and 2
 is measured when --time-jobs is given.
 
-Usage: .venv/bin/python bench/hugoniot_bench.py [--seeds 3] [--jobs 2] [--out results/hugoniot]
+Usage: .venv/bin/python bench/hugoniot_bench.py [--bed short|long] [--seeds 3] [--jobs 2] [--out DIR] [--time-jobs]
 """
 from __future__ import annotations
 
@@ -23,6 +25,8 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "python"))
 
@@ -31,43 +35,73 @@ from tubedem.study.hugoniot import hugoniot, runs_of_sweep, write_hugoniot  # no
 from tubedem.study.law import measure_law, write_law  # noqa: E402
 from tubedem.study.sweep import Sweep, plan  # noqa: E402
 
-BASE = ROOT / "bench" / "scenes" / "hugoniot_base.toml"
 LAW = ROOT / "bench" / "scenes" / "hugoniot_law.toml"
 SPEEDS_M_S = (2.5, 5.0, 7.5, 10.0, 15.0, 20.0)
-BED_M = 0.096
 
 
-def stroke_m(u: float) -> float:
-    """The piston travel while the front crosses 0.8 of the bed, at Us ~ 677 m/s (u/20)^(1/5) (the
-    6-seed mean at 20 m/s of tests/test_wave_run.py's bed, with the sonic-vacuum exponent)."""
-    return round(u * 0.8 * BED_M / (677.0 * (u / 20.0) ** 0.2), 6)
+class Bed:
+    """A Hugoniot bed: its base scene, length, the Us estimate that sizes the strokes, and its outputs."""
+
+    def __init__(self, name, scene, length_m, us_estimate, about, report, figure_suffix="", speeds=SPEEDS_M_S):
+        self.name, self.scene, self.length_m, self.us_estimate = name, ROOT / "bench" / "scenes" / scene, length_m, us_estimate
+        self.about, self.report, self.suffix, self.speeds = about, report, figure_suffix, speeds
+
+    def stroke_m(self, u: float) -> float:
+        """The piston travel while the front crosses 0.8 of the bed at the estimated Us."""
+        return round(u * 0.8 * self.length_m / self.us_estimate(u), 6)
+
+    def points(self, seeds: int, speeds=None):
+        return [p for u in (speeds or self.speeds) for p in plan(self.scene, {"piston.speed_m_s": [u], "piston.stroke_m": [self.stroke_m(u)]}, seeds)]
 
 
-def points(seeds: int):
-    return [p for u in SPEEDS_M_S for p in plan(BASE, {"piston.speed_m_s": [u], "piston.stroke_m": [stroke_m(u)]}, seeds)]
+BEDS = {
+    # Us ~ 677 m/s (u/20)^(1/5): the 6-seed mean at 20 m/s of tests/test_wave_run.py's bed, with the sonic-vacuum exponent
+    "short": Bed("short", "hugoniot_base.toml", 0.096, lambda u: 677.0 * (u / 20.0) ** 0.2,
+                 "about 20,000 glass beads (E = 63 GPa, d = 1 mm), relaxation-packed to phi0 = 0.55 in a 16 mm tube "
+                 "96 mm long, frictionless", "HUGONIOT.md"),
+    # Us ~ 107 + 22.4 u: the short bed's measured fit (HUGONIOT.md)
+    "long": Bed("long", "hugoniot_long.toml", 0.300, lambda u: 107.0 + 22.4 * u,
+                "about 25,000 glass beads (E = 63 GPa, d = 1 mm), relaxation-packed to phi0 = 0.55 in a 10 mm tube "
+                "300 mm long, frictionless", "HUGONIOT_LONG.md", "_long"),
+    # the compaction front into a loose bed: Us ~ up phi1/(phi1 - phi0), phi1 ~ 0.565 where the law starts
+    "loose": Bed("loose", "hugoniot_loose.toml", 0.150, lambda u: u * 0.565 / (0.565 - 0.45),
+                 "about 10,000 glass beads (E = 63 GPa, d = 1 mm), relaxation-packed to phi0 = 0.45 in a 10 mm tube "
+                 "150 mm long, frictionless: well below jamming", "HUGONIOT_LOOSE.md", "_loose",
+                 speeds=(5.0, 7.5, 10.0, 15.0, 20.0, 30.0)),      # its slow front makes 2.5 m/s cost 40% of the sweep
+    # the sonic vacuum: the short bed's estimate; four speeds, its relaxation near jamming takes minutes a bed
+    "jammed": Bed("jammed", "hugoniot_jammed.toml", 0.100, lambda u: 677.0 * (u / 20.0) ** 0.2,
+                  "about 8,800 glass beads (E = 63 GPa, d = 1 mm), relaxation-packed to phi0 = 0.585 in a 10 mm tube "
+                  "100 mm long, frictionless: above the 0.565 where the slow runs first carry load, jammed",
+                  "HUGONIOT_JAMMED.md", "_jammed", speeds=(2.5, 5.0, 10.0, 20.0)),
+}
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--jobs", type=int, default=2)
-    ap.add_argument("--out", default=str(ROOT / "results" / "hugoniot"))
+    ap.add_argument("--out", default=None, help="the sweep's directory (default results/hugoniot<suffix of the bed>)")
     ap.add_argument("--time-jobs", action="store_true", help="also run the 20 m/s point at 1 and 2 jobs, timed")
+    ap.add_argument("--bed", choices=sorted(BEDS), default="short",
+                    help="short: the 96 mm bed (HUGONIOT.md); long: the 300 mm bed (HUGONIOT_LONG.md); loose and "
+                         "jammed: the two regimes (HUGONIOT_LOOSE.md, HUGONIOT_JAMMED.md)")
     args = ap.parse_args()
-    out = Path(args.out)
+    bed = BEDS[args.bed]
+    out = Path(args.out) if args.out else ROOT / "results" / ("hugoniot" + bed.suffix)
     t0 = time.perf_counter()
-    done = Sweep(points(args.seeds), out).run(jobs=args.jobs, echo=lambda m: print(m, file=sys.stderr))
+    done = Sweep(bed.points(args.seeds), out).run(jobs=args.jobs, echo=lambda m: print(m, file=sys.stderr))
     wall = time.perf_counter() - t0
     failed = [p for p in done if p.status not in ("done", "skipped")]
     # the bed's own compaction law from slow runs of the same beads (bench/scenes/hugoniot_law.toml)
-    law_dir = out.parent / "hugoniot_law"
+    law_dir = ROOT / "results" / "hugoniot_law" if args.out is None else out.parent / "hugoniot_law"
     law_runs = Sweep(plan(LAW, {"piston.speed_m_s": [0.5]}, args.seeds), law_dir).run(jobs=args.jobs)
     finished = [tubedem.open_run(law_dir / "runs" / p.label) for p in law_runs if p.status in ("done", "skipped")]
     if not finished:
         raise SystemExit(f"hugoniot_bench: no law run finished stable ({[p.status for p in law_runs]}); see {law_dir}")
     law = measure_law(finished)
     write_law(law, out / "compaction_law.json")
-    h = hugoniot(runs_of_sweep(out), law)
+    summaries = runs_of_sweep(out)
+    h = hugoniot(summaries, law)
     write_hugoniot(h, out)
     timing = {}
     if args.time_jobs:
@@ -75,25 +109,52 @@ def main() -> int:
             d = out.parent / f"hugoniot_jobs{jobs}"
             shutil.rmtree(d, ignore_errors=True)
             t1 = time.perf_counter()
-            Sweep(plan(BASE, {"piston.speed_m_s": [20.0], "piston.stroke_m": [stroke_m(20.0)]}, 2), d).run(jobs=jobs)
+            Sweep(bed.points(2, speeds=(20.0,)), d).run(jobs=jobs)
             timing[jobs] = time.perf_counter() - t1
             shutil.rmtree(d, ignore_errors=True)
-    (ROOT / "bench" / "hugoniot.json").write_text(json.dumps({**h, "sweep_wall_s": wall, "failed": [
+    (ROOT / "bench" / f"hugoniot{bed.suffix}.json").write_text(json.dumps({**h, "sweep_wall_s": wall, "failed": [
         {"label": p.label, "status": p.status, "error": p.error} for p in failed], "jobs_wall_s": timing}, indent=1) + "\n")
-    for name in ("hugoniot_us_up.png", "hugoniot_stress_density.png"):
-        if (out / name).is_file():
-            shutil.copy(out / name, ROOT / "bench" / "figures" / name)
-    write_report(h, wall, args.seeds, failed, timing)
+    for name in ("hugoniot_us_up", "hugoniot_stress_density"):
+        if (out / f"{name}.png").is_file():
+            shutil.copy(out / f"{name}.png", ROOT / "bench" / "figures" / f"{name}{bed.suffix}.png")
+    write_report(bed, h, wall, args.seeds, failed, timing, structure_rows(summaries))
     return 0
 
 
-def write_report(h, wall, seeds, failed, timing) -> None:
+def structure_rows(summaries: list[dict]) -> list[str]:
+    """Per piston speed, mean +- sd over seeds of the front's structure (summary.json wave_structure) and
+    of up over the piston speed; runs analysed before the structure existed are left out."""
+    by = {}
+    for s in summaries:
+        by.setdefault(s["piston_speed_m_s"], []).append(s)
+    rows = []
+    for u, group in sorted(by.items()):
+        ws = [g["wave_structure"] for g in group if g.get("wave_structure")]
+
+        def ms(values, fmt=".3f"):
+            v = np.asarray([x for x in values if x is not None], float)
+            return "-" if v.size == 0 else f"{v.mean():{fmt}} +- {v.std(ddof=1) if v.size > 1 else 0:{fmt}}"
+
+        up = ms([g["wave_particle_velocity_m_s"] / u for g in group])
+        if not ws:
+            rows.append(f"| {u:g} | {len(group)} | {up} | - | - | - | - | - | - |")
+            continue
+        t = [w["transverse_velocity"] for w in ws]
+        rows.append(f"| {u:g} | {len(ws)} | {up} | {ms([w.get('szz_minus_p_over_p_behind') for w in ws])} | "
+                    f"{ms([1e-6 * w['szz_minus_p_cells_min_pa'] for w in ws if w.get('szz_minus_p_cells_min_pa') is not None], '.2f')} / "
+                    f"{ms([1e-6 * w['szz_minus_p_cells_max_pa'] for w in ws if w.get('szz_minus_p_cells_max_pa') is not None], '.2f')} | "
+                    f"{ms([x.get('ks_normal_p') for x in t], '.2g')} | {ms([x.get('component_excess_kurtosis') for x in t], '.2f')} | "
+                    f"{ms([x.get('gamma_shape') for x in t], '.2f')}, p {ms([x.get('ks_gamma_p') for x in t], '.2g')} | "
+                    f"{ms([w.get('sideways_momentum_share_front') for w in ws])} |")
+    return rows
+
+
+def write_report(bed, h, wall, seeds, failed, timing, structure=()) -> None:
     lf, pf = h["us_up_fit"], h["us_up_power_fit"]
-    lines = ["# A measured Hugoniot: glass beads at phi0 = 0.55", "",
-             f"Measured by `bench/hugoniot_bench.py` ({sum(p['runs'] for p in h['points'])} runs, {seeds} seeds a "
+    lines = [f"# A measured Hugoniot: glass beads at phi0 = 0.55, the {bed.name} bed", "",
+             f"Measured by `bench/hugoniot_bench.py --bed {bed.name}` ({sum(p['runs'] for p in h['points'])} runs, {seeds} seeds a "
              f"speed, sweep wall time {wall / 60:.1f} min on this machine, finished runs reused) around "
-             "`bench/scenes/hugoniot_base.toml`: about 20,000 glass beads (E = 63 GPa, d = 1 mm), relaxation-packed to "
-             "phi0 = 0.55 in a 16 mm tube 96 mm long, frictionless. Us: the front at half the plateau pressure "
+             f"`bench/scenes/{bed.scene.name}`: {bed.about}. Us: the front at half the plateau pressure "
              "against time; up: minus the mean axial velocity behind the front; sigma and phi behind: medians over "
              "the tracked frames (tubedem.analysis.waves). Mean +- spread over seeds.", "",
              "| piston (m/s) | runs | Us (m/s) | up (m/s) | sigma_zz behind (MPa) | phi ahead | phi behind | "
@@ -118,12 +179,23 @@ def write_report(h, wall, seeds, failed, timing) -> None:
               "Borg & Vogler found Us = 1.410 up + 399 m/s for their mesoscale WC and 1.456 up + 452.8 m/s for the "
               "experiment; a Hertzian bed at jamming has no linear sound speed, and its shock speed grows as up^(1/5) "
               "(Gomez, Turner, van Hecke & Vitelli, Phys. Rev. Lett. 108, 058001, 2012)."]
+    if structure:
+        lines += ["", "## The front's structure", "",
+                  "Per speed, mean +- sd over the seeds (tubedem.analysis.wave_structure, up to 5 tracked frames a run): up "
+                  "over the piston speed; the axial deviator sigma_zz - p over p behind the front (section average), and the "
+                  "largest axial deviator of the 8 section cells (min / max over the cells, MPa); the transverse velocity "
+                  "components at the front against a normal (Kolmogorov-Smirnov p, fitted mean and sd, so optimistic) and "
+                  "their excess kurtosis; the magnitude's gamma shape and its KS p; the sideways share sum m|v_perp| / "
+                  "sum m|v_z| at the front.", "",
+                  "| piston (m/s) | runs | up / piston | (sigma_zz - p)/p behind | cells' sigma_zz - p, min / max (MPa) | "
+                  "KS p, normal | excess kurtosis | gamma shape, KS p | sideways momentum share |",
+                  "|---|---|---|---|---|---|---|---|---|", *structure]
     if failed:
         lines += ["", "Runs that did not finish: " + "; ".join(f"{p.label} ({p.status}: {p.error})" for p in failed)]
     if timing:
         lines += ["", f"The 20 m/s point, 2 seeds, as a sweep: {timing[1]:.1f} s at --jobs 1, {timing[2]:.1f} s at --jobs 2 "
                       f"(each run is itself 2 MPI processes on this 2-core machine)."]
-    (ROOT / "bench" / "HUGONIOT.md").write_text("\n".join(lines) + "\n")
+    (ROOT / "bench" / bed.report).write_text("\n".join(lines) + "\n")
 
 
 def _fmt(fit: dict) -> str:

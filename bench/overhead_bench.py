@@ -7,7 +7,8 @@ particle-steps per second per core of its piston stage); then, side by side and 
 same piston stage launched as tubedem launches it (``engines.liggghts.Liggghts.calculate``: the pty,
 the streamed thermo parse, the progress) and as a user repeats it by hand (``sh
 inputs/run_piston.sh``), each in its own copy of the run directory, --repeats times. The overhead is
-the ratio of the medians. Writes bench/overhead.json and prints it.
+the ratio of the medians. Writes bench/overhead.json (the entries of scenes not run this time are
+kept) and prints it.
 
 A finished run in --out is reused (its stage times are from that run); --fresh runs it again.
 
@@ -93,7 +94,10 @@ def main() -> int:
         }
         for d in (out / f"{name}_tubedem", out / f"{name}_hand"):
             shutil.rmtree(d, ignore_errors=True)
-    (ROOT / "bench" / "overhead.json").write_text(json.dumps(report, indent=1) + "\n")
+    path = ROOT / "bench" / "overhead.json"
+    kept = json.loads(path.read_text()) if path.is_file() else {}      # the scenes not run this time stay
+    report = {**{k: v for k, v in kept.items() if k not in report}, **report}
+    path.write_text(json.dumps(report, indent=1) + "\n")
     print(json.dumps(report, indent=1))
     return 0
 

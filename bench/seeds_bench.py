@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Where the tests' bounds come from: 6 packing seeds of each engine test's scene.
+"""Where the tests' bounds come from: 6 packing seeds of each engine test's scene, and of the demo.
 
 The scenes are the tests' own (tests/conftest.py SMALL_SCENE, the same held for 3 frames,
 tests/test_friction_run.py JANSSEN_SCENE, tests/test_wave_run.py SHOCK_SCENE, and that shock bed at
@@ -28,6 +28,7 @@ from test_wave_run import SHOCK_SCENE  # noqa: E402
 from tubedem.study.sweep import Sweep, plan  # noqa: E402
 
 SCENES = {
+    "demo": (ROOT / "inputs" / "scenes" / "default.toml").read_text(),     # the README's demo digest
     "moving": SMALL_SCENE,
     "held": SMALL_SCENE.replace("target_stress_pa = 1.0e6\n", "target_stress_pa = 1.0e6\nhold_frames = 5\n")
                        .replace("fit_frames = 2", "fit_frames = 5").replace('name = "small"', 'name = "small_held"'),

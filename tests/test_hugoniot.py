@@ -2,6 +2,8 @@
 Hugoniot is known: Us = c0 + s up, states on their Rayleigh lines."""
 from __future__ import annotations
 
+import math
+
 import json
 
 import numpy as np
@@ -62,6 +64,28 @@ def test_the_continuum_shock_on_the_beds_own_law_is_the_dem_hugoniot():
     assert continuum_shock(500.0, law) is None               # beyond the measured law
     h = hugoniot([state(u) for u in (10.0, 20.0, 40.0)], law=law)
     assert all(abs(p["continuum_shock_speed_rel_diff"]) < 2e-3 for p in h["points"])
+
+
+def test_a_looser_bed_ahead_closes_at_zero_stress_before_the_law_starts():
+    """A bed at phi_a below the law's phi0 first compacts to phi0 at no stress: at a given up the shock
+    then carries phi1 - phi_a more compaction, so Us = up phi1/(phi1 - phi_a) is slower, by the hand
+    computation on a linear law sigma = k (phi - phi0)."""
+    k, phi0, phi_a, up = 1.0e9, 0.565, 0.555, 10.0
+    phi = np.linspace(phi0 + 1e-4, 0.62, 2000)
+    law = {"phi0": phi0, "density_kg_m3": RHO, "solid_fraction": phi, "axial_stress_pa": k * (phi - phi0)}
+    c = continuum_shock(up, law, phi_a)
+    # k (phi1 - phi0) = RHO phi_a up^2 phi1 / (phi1 - phi_a): a quadratic in phi1
+    a, b = RHO * phi_a * up**2, phi0 + phi_a
+    phi1 = (b * k + a + math.sqrt((b * k + a) ** 2 - 4 * k * k * phi0 * phi_a)) / (2 * k)
+    assert c["solid_fraction"] == pytest.approx(phi1, rel=1e-6)
+    assert c["shock_speed_m_s"] == pytest.approx(up * phi1 / (phi1 - phi_a), rel=1e-5)
+    assert c["solid_fraction_ahead"] == phi_a
+    own = continuum_shock(up, law)                # the law's phi0 ahead: k (phi1 - phi0)^2 = RHO phi0 up^2 phi1
+    a0 = RHO * phi0 * up**2
+    phi1_own = (2 * k * phi0 + a0 + math.sqrt((2 * k * phi0 + a0) ** 2 - 4 * k * k * phi0 * phi0)) / (2 * k)
+    assert own["shock_speed_m_s"] == pytest.approx(up * phi1_own / (phi1_own - phi0), rel=1e-5)
+    assert own["shock_speed_m_s"] > 1.5 * c["shock_speed_m_s"]
+    assert continuum_shock(up, law, 0.57) is None                     # a bed ahead denser than the law's start
 
 
 def test_sweep_directory_round_trip(tmp_path):

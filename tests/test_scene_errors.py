@@ -79,3 +79,27 @@ def test_defaults_filled_and_units_in_schema():
 def test_readme_lists_every_scene_key():
     from conftest import ROOT
     assert scene_mod.schema_markdown() in (ROOT / "README.md").read_text()
+
+
+def test_np_sets_the_processes_and_the_run_directory_records_them(tmp_path):
+    """--np N is numerics.processes = N in the scene the run directory keeps; out of range it is one
+    line and exit 2 before anything is written."""
+    import tomllib
+
+    from tubedem.cli.main import _with_processes
+
+    path = tmp_path / "small.toml"
+    path.write_text(SMALL_SCENE)
+    base = scene_mod.load(path)
+    s = _with_processes(base, 3)
+    assert s.numerics.processes == 3 and base.numerics.processes == 0
+    again = tomllib.loads(s.text)
+    assert again["numerics"]["processes"] == 3
+    assert {k: v for k, v in again.items() if k != "numerics"} == \
+        {k: v for k, v in tomllib.loads(SMALL_SCENE).items() if k != "numerics"}
+    assert _with_processes(base, None) is base
+    for bad in ("0", "300"):
+        proc = run_cli("pack", path, "--out", tmp_path / "run", "--np", bad)
+        assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+        assert "--np" in proc.stderr and "allowed: 1 to 256" in proc.stderr
+        assert not (tmp_path / "run").exists()

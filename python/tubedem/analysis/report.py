@@ -217,6 +217,15 @@ def report_markdown(s: dict, plots: list[Path]) -> str:
         row("time step (s)", "timestep_s", "{:.3g}"),
         row("time step / Rayleigh time", "timestep_over_rayleigh", "{:.3f}"),
     ]
+    ws = s.get("wave_structure") or {}
+    if ws:
+        t = ws.get("transverse_velocity", {})
+        rows += [f"| (sigma_zz - p)/p behind the front | {ws['szz_minus_p_over_p_behind']:.3f} |"
+                 if ws.get("szz_minus_p_over_p_behind") is not None else None,
+                 f"| transverse velocity at the front: sd (m/s), KS p against a normal | {t['component_sd_m_s']:.3g}, "
+                 f"{t['ks_normal_p']:.2g} |" if "ks_normal_p" in t else None,
+                 f"| axial momentum turned sideways at the front | {ws['sideways_momentum_share_front']:.3f} |"
+                 if ws.get("sideways_momentum_share_front") is not None else None]
     walls = ", ".join(f"{k} {v:.1f} s" for k, v in s["stage_wall_time_s"].items() if v is not None)
     lines = [f"# tubedem run: {s['scene']}", "", head, "", "| quantity | value |", "|---|---|",
              *[r for r in rows if r], f"| wall time per stage | {walls} |", "",
@@ -262,7 +271,8 @@ def _bed_picture(run_dir: Path, summary: dict) -> list[Path]:
 
 def _report(run_dir: Path, summary: dict) -> list[Path]:
     out = make_plots(run_dir, summary) + _bed_picture(run_dir, summary)
-    if (run_dir / "wave_front.png").is_file():      # written by the wave tracking of the run
-        out.append(run_dir / "wave_front.png")
+    for name in ("wave_front.png", "wave_structure.png"):      # written by the wave tracking of the run
+        if (run_dir / name).is_file():
+            out.append(run_dir / name)
     (run_dir / "report.md").write_text(report_markdown(summary, out))
     return out + [run_dir / "report.md"]

@@ -31,6 +31,28 @@ def _default_out(scene) -> str:
     return f"results/{scene.scene.name}"          # scene.name is a validated slug
 
 
+def _with_processes(scene, n: int | None):
+    """``scene`` with numerics.processes = ``n`` (from --np), its text rewritten so that the run
+    directory's inputs/scene.toml runs the same way again; unchanged when ``n`` is None."""
+    if n is None:
+        return scene
+    import tomllib
+
+    from tubedem.scene import from_dict
+    from tubedem.study.points import toml_text
+
+    if not 1 <= n <= 256:
+        raise UserInputError(f"--np {n}: allowed: 1 to 256 MPI processes")
+    data = tomllib.loads(scene.text)
+    data.setdefault("numerics", {})["processes"] = n
+    text = f"# {scene.source} with numerics.processes = {n} (tubedem --np)\n" + toml_text(data)
+    return from_dict(tomllib.loads(text), source=scene.source, text=text)
+
+
+NP_HELP = ("MPI processes of the LIGGGHTS stages (sets numerics.processes; default: the scene's, else 2 for beds "
+           "of 1500 grains or more); a bed poured on N processes differs from one poured on another N")
+
+
 def _cmd_run(args) -> int:
     from tubedem.run.pipeline import Run
     from tubedem.scene import load
@@ -38,7 +60,7 @@ def _cmd_run(args) -> int:
     if args.resume and args.overwrite:
         raise UserInputError("run: --resume and --overwrite: allowed: one of them")
     with signals_stop_the_run():
-        scene = load(args.scene)
+        scene = _with_processes(load(args.scene), args.np)
         out = args.out or _default_out(scene)
         run = Run(scene, out, progress=None if not args.no_progress else False, echo=_echo(args.quiet),
                   overwrite=args.overwrite)
@@ -64,7 +86,7 @@ def _cmd_pack(args) -> int:
     from tubedem.scene import load
 
     with signals_stop_the_run():
-        scene = load(args.scene)
+        scene = _with_processes(load(args.scene), args.np)
         out = args.out or _default_out(scene)
         run = Run(scene, out, progress=None, echo=_echo(), overwrite=args.overwrite)
         digest = run.execute(packing_only=True)
@@ -136,11 +158,13 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--resume", action="store_true",
                    help="continue a killed piston stage in --out from its newest restart file")
     r.add_argument("--overwrite", action="store_true", help=OVERWRITE_HELP)
+    r.add_argument("--np", type=int, metavar="N", help=NP_HELP)
     r.set_defaults(func=_cmd_run)
     k = sub.add_parser("pack", help="build only the packing of a scene (packing/ of the run directory)")
     k.add_argument("scene")
     k.add_argument("--out", help="run directory (default results/<scene name>)")
     k.add_argument("--overwrite", action="store_true", help=OVERWRITE_HELP)
+    k.add_argument("--np", type=int, metavar="N", help=NP_HELP)
     k.set_defaults(func=_cmd_pack)
     p = sub.add_parser("report", help="redraw the plots and report.md of a finished run directory")
     p.add_argument("run_dir")

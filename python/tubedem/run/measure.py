@@ -36,6 +36,8 @@ from tubedem.timestep import step_fractions
 CI_KEYS = {"friction_length_fit_ci95_m": "friction_length_fit_m", "friction_length_theory_ci95_m": "friction_length_theory_m",
            "K_ci95": "K", "mu_mobilised_ci95": "mu_mobilised"}
 
+WAVE_STRUCTURE_FRAMES = 5      # tracked frames read again for the front's structure
+
 # frames up to this size (a dump file) are read one ahead of the analyses: two frames in memory then
 PREFETCH_MAX_FRAME_BYTES = 64 * 2**20
 
@@ -153,7 +155,31 @@ class Measurements:
         tr = WaveTracker(res, z_p, self.bed.lid_z_m, exclude_m=exclude).run(res.profiles())
         write_csv_atomic(self.out / "waves.csv", WAVE_CSV_COLUMNS, tr.results.rows())
         plot_front(tr.results, self.out / "wave_front.png", title=s.scene.name)
-        return tr.summary(s.material.density_kg_m3, s.piston.speed_m_s)
+        out = tr.summary(s.material.density_kg_m3, s.piston.speed_m_s)
+        if tr.results.frames_used >= 3 and "per_atom_stress" in active_effects(s, "piston"):
+            out["wave_structure"] = self._wave_structure(res, z_p, tr.results, exclude)
+        return out
+
+    def _wave_structure(self, res, z_p, waves, exclude_m: float) -> dict:
+        """The front's structure on up to WAVE_STRUCTURE_FRAMES tracked frames, read again
+        (analysis/wave_structure.py): wave_structure.csv, wave_structure.png, the summary entry."""
+        from tubedem.analysis.wave_structure import STRUCTURE_CSV_COLUMNS, WaveStructure, pick_frames, plot_structure
+        from tubedem.io.dumps import frame_step
+
+        d, lid = self._mean_diameter_m, self.bed.lid_z_m
+        steps = pick_frames(res.timesteps, waves.used, WAVE_STRUCTURE_FRAMES)
+        index = {int(t): k for k, t in enumerate(res.timesteps)}
+        fronts = {t: lid - float(waves.front_m[index[t]]) for t in steps}
+        behind = min(float(z_p[index[t]]) - z_f for t, z_f in fronts.items()) - exclude_m
+        zone = max(0.5 * float(waves.thickness_median_m), d) if math.isfinite(waves.thickness_median_m) else d
+        ahead = max(d, min(4.0 * zone, min(fronts.values())))
+        ws = WaveStructure(self.section, fronts, bin_m=max(self.scene.slice_width_m, 0.5 * d),
+                           behind_m=max(behind, 2.0 * zone), ahead_m=ahead, zone_m=zone)
+        files = [f for f in frame_files(self.out / "dumps") if frame_step(f) in fronts]
+        ws.run(iter_dumps(files))
+        write_csv_atomic(self.out / "wave_structure.csv", STRUCTURE_CSV_COLUMNS, ws.rows())
+        plot_structure(ws, self.out / "wave_structure.png", title=self.scene.scene.name)
+        return ws.summary()
 
     def _stability_setup(self, on) -> StabilitySetup:
         s = self.scene

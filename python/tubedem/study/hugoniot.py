@@ -12,7 +12,7 @@ exponent n = 1/5 of a Hertzian bed at jamming, Gomez et al., PRL 108, 058001, 20
 well-conditioned form: for a weak compaction Us from the density jump amplifies an error in phi
 fifty times), and momentum, sigma1 = rho_s phi0 Us up. Given the bed's own compaction law (``tubedem.study.law``), the
 continuum shock of Hill & Kapila section 4.1 for each up is the state on that law where the Rayleigh
-line meets it. SI units.
+line from the DEM bed's own state ahead meets it. SI units.
 """
 from __future__ import annotations
 
@@ -77,25 +77,34 @@ def fit_power(x, y) -> dict:
             "log_residual_rms": f["residual_rms"]}
 
 
-def continuum_shock(up_m_s: float, law: dict) -> dict | None:
+def continuum_shock(up_m_s: float, law: dict, phi_ahead: float | None = None) -> dict | None:
     """The steady shock at particle velocity ``up_m_s`` on the bed's own law (Hill & Kapila 4.1):
-    phi1 where the Rayleigh line rho0 up^2 phi1/(phi1 - phi0) meets the law's axial stress sigma(phi1).
-    ``law`` is a compaction_law.json dict (solid_fraction, axial_stress_pa, phi0, density_kg_m3)."""
-    phi = np.concatenate([[law["phi0"]], np.asarray(law["solid_fraction"], float)])
-    sig = np.concatenate([[0.0], np.asarray(law["axial_stress_pa"], float)])
+    phi1 where the Rayleigh line rho_s phi_a up^2 phi1/(phi1 - phi_a) meets the law's axial stress
+    sigma(phi1), into a bed at rest at ``phi_ahead`` = phi_a (default: the law's own phi0).
+    ``law`` is a compaction_law.json dict (solid_fraction, axial_stress_pa, phi0, density_kg_m3).
+    The law's phi0 is where its bed first carries load; a looser bed ahead (a DEM bed that the slow
+    runs first close at no measurable stress) compacts from phi_a to phi0 at zero stress, so the law
+    is extended with sigma = 0 down to phi_a. Taking phi0 for phi_a there would put the state ahead
+    of the shock at the wrong density."""
+    phi_a = float(law["phi0"]) if phi_ahead is None else float(phi_ahead)
+    if phi_a > float(law["phi0"]):
+        return None                     # a bed ahead denser than the law's unloaded one would be under load
+    phi = np.concatenate([[phi_a, law["phi0"]], np.asarray(law["solid_fraction"], float)])
+    sig = np.concatenate([[0.0, 0.0], np.asarray(law["axial_stress_pa"], float)])
     keep = np.concatenate([[True], np.diff(phi) > 0])
     phi, sig = phi[keep], sig[keep]
-    rho0 = law["density_kg_m3"] * law["phi0"]
+    rho0 = law["density_kg_m3"] * phi_a
 
     def gap(f):
-        return np.interp(f, phi, sig) - rho0 * up_m_s**2 * f / (f - law["phi0"])
+        return np.interp(f, phi, sig) - rho0 * up_m_s**2 * f / (f - phi_a)
 
     lo, hi = phi[0] + 1e-9 * (phi[-1] - phi[0]), phi[-1]
     if not gap(lo) < 0 < gap(hi):
         return None                                     # the shock lies beyond the measured law
     f1 = brentq(gap, lo, hi, xtol=1e-12)
-    us = up_m_s * f1 / (f1 - law["phi0"])
-    return {"shock_speed_m_s": float(us), "axial_stress_pa": float(rho0 * us * up_m_s), "solid_fraction": float(f1)}
+    us = up_m_s * f1 / (f1 - phi_a)
+    return {"shock_speed_m_s": float(us), "axial_stress_pa": float(rho0 * us * up_m_s), "solid_fraction": float(f1),
+            "solid_fraction_ahead": phi_a}
 
 
 def _mean_sd(v):
@@ -125,7 +134,7 @@ def hugoniot(summaries: list[dict], law: dict | None = None) -> dict:
                         ("mass_balance_rel_residual", mass), ("momentum_balance_rel_residual", mom)):
             p[name], p[name + "_spread"] = _mean_sd(v)
         if law is not None:
-            c = continuum_shock(p["particle_velocity_m_s"], law)
+            c = continuum_shock(p["particle_velocity_m_s"], law, p["solid_fraction_ahead"])
             p["continuum"] = c
             if c is not None:
                 p["continuum_shock_speed_rel_diff"] = p["shock_speed_m_s"] / c["shock_speed_m_s"] - 1.0
