@@ -353,3 +353,43 @@ def test_packing_g_of_r_has_its_contact_peak_at_one_diameter(small_run):
     assert g.pairs[g.r_m < 0.95 * d].sum() == 0
     assert 0.95 * d <= g.r_m[np.argmax(g.g)] <= 1.1 * d and g.g.max() > 2.0
     assert g.n_reference > 0
+
+
+def _fake_run(dumps):
+    """A run directory around the dumps fixture: packing.data, summary.json and profiles.csv."""
+    run = dumps[0].parent.parent
+    f = read_dump(dumps[0])[0]
+    (run / "packing").mkdir(exist_ok=True)
+    write_data(run / "packing" / "packing.data", f["id"], f["type"], f["x"], f["y"], f["z"], f["radius"],
+               DENSITY_KG_M3, BOX)
+    (run / "summary.json").write_text(json.dumps({"timestep_s": DT_S}))
+    res = SliceAverager(SECTION, edges_clear_of_centres(dumps)).run(iter_dumps(dumps)).results
+    write_profiles_csv(res, run / "profiles.csv", time_per_step_s=DT_S)
+    return run
+
+
+def test_export_writes_every_frame_in_mm_and_refuses_to_overwrite(dumps, tmp_path):
+    """tubedem export: the frames of a run as XYZ and PDB in mm (radius as the PDB B-factor); a second
+    export onto the same file is one line and exit 2, the file untouched."""
+    import MDAnalysis as mda
+    from conftest import run_cli
+
+    run = _fake_run(dumps)
+    frames = list(tubedem.open_run(run).frames())
+    out = tmp_path / "bed.xyz"
+    proc = run_cli("export", run, "--to", "xyz", "--out", out)
+    assert proc.returncode == 0, proc.stderr
+    u = mda.Universe(str(out))
+    assert u.trajectory.n_frames == len(frames)
+    for ts, f in zip(u.trajectory, frames):
+        assert np.allclose(ts.positions[:, 2], 1e3 * f["z"], atol=1e-5)
+    pdb = tmp_path / "bed.pdb"
+    assert run_cli("export", run, "--to", "pdb", "--out", pdb).returncode == 0
+    p = mda.Universe(str(pdb))
+    assert np.allclose(p.atoms.tempfactors, 1e3 * frames[0]["radius"], atol=1e-2)
+    before = out.read_bytes()
+    proc = run_cli("export", run, "--to", "xyz", "--out", out)
+    assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1 and "exists" in proc.stderr
+    assert out.read_bytes() == before
+    proc = run_cli("export", run, "--to", "mol2", "--out", tmp_path / "x.mol2")
+    assert proc.returncode == 2 and "allowed: xyz" in proc.stderr

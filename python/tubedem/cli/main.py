@@ -1,4 +1,4 @@
-"""The ``tubedem`` command line: run, pack, report, explain, render, schema, theory, study, sweep, law, hugoniot.
+"""The ``tubedem`` command line: run, pack, report, explain, render, schema, theory, study, sweep, law, hugoniot, compare, export.
 
 Every subcommand raises the exception of its outcome (``tubedem.errors``) and :func:`main` reports it
 through the one error path of ``tubedem.cli.common``: one line on stderr and the exit status of
@@ -188,9 +188,14 @@ def build_parser() -> argparse.ArgumentParser:
     from tubedem.cli.law import add_law_parser
     from tubedem.cli.sweep import add_sweep_parser
 
+    from tubedem.cli.compare import add_compare_parser
+    from tubedem.cli.export import add_export_parser
+
     add_sweep_parser(sub)
     add_law_parser(sub)
     add_hugoniot_parser(sub)
+    add_compare_parser(sub)
+    add_export_parser(sub)
     return ap
 
 
