@@ -62,7 +62,8 @@ BEDS = {
     # Us ~ 107 + 22.4 u: the short bed's measured fit (HUGONIOT.md)
     "long": Bed("long", "hugoniot_long.toml", 0.300, lambda u: 107.0 + 22.4 * u,
                 "about 25,000 glass beads (E = 63 GPa, d = 1 mm), relaxation-packed to phi0 = 0.55 in a 10 mm tube "
-                "300 mm long, frictionless", "HUGONIOT_LONG.md", "_long"),
+                "300 mm long, frictionless", "HUGONIOT_LONG.md", "_long",
+                speeds=(2.5, 5.0, 7.5, 10.0, 12.5, 15.0, 20.0)),      # at 20 m/s the grains overlap 5.3-6.4% of r
     # the compaction front into a loose bed: Us ~ up phi1/(phi1 - phi0), phi1 ~ 0.565 where the law starts
     "loose": Bed("loose", "hugoniot_loose.toml", 0.150, lambda u: u * 0.565 / (0.565 - 0.45),
                  "about 10,000 glass beads (E = 63 GPa, d = 1 mm), relaxation-packed to phi0 = 0.45 in a 10 mm tube "
@@ -103,7 +104,10 @@ def main() -> int:
     summaries = runs_of_sweep(out)
     h = hugoniot(summaries, law)
     write_hugoniot(h, out)
+    old_json = ROOT / "bench" / f"hugoniot{bed.suffix}.json"
     timing = {}
+    if not args.time_jobs and old_json.is_file():        # a report run keeps the timing measured before
+        timing = {int(k): v for k, v in (json.loads(old_json.read_text()).get("jobs_wall_s") or {}).items()}
     if args.time_jobs:
         for jobs in (1, 2):
             d = out.parent / f"hugoniot_jobs{jobs}"
@@ -135,6 +139,10 @@ def structure_rows(summaries: list[dict]) -> list[str]:
             v = np.asarray([x for x in values if x is not None], float)
             return "-" if v.size == 0 else f"{v.mean():{fmt}} +- {v.std(ddof=1) if v.size > 1 else 0:{fmt}}"
 
+        def largest(values):                 # p-values: the largest over the seeds
+            v = [x for x in values if x is not None]
+            return "-" if not v else (f"<= {max(v):.1g}" if max(v) > 0 else "< 1e-300")
+
         up = ms([g["wave_particle_velocity_m_s"] / u for g in group])
         if not ws:
             rows.append(f"| {u:g} | {len(group)} | {up} | - | - | - | - | - | - |")
@@ -143,8 +151,8 @@ def structure_rows(summaries: list[dict]) -> list[str]:
         rows.append(f"| {u:g} | {len(ws)} | {up} | {ms([w.get('szz_minus_p_over_p_behind') for w in ws])} | "
                     f"{ms([1e-6 * w['szz_minus_p_cells_min_pa'] for w in ws if w.get('szz_minus_p_cells_min_pa') is not None], '.2f')} / "
                     f"{ms([1e-6 * w['szz_minus_p_cells_max_pa'] for w in ws if w.get('szz_minus_p_cells_max_pa') is not None], '.2f')} | "
-                    f"{ms([x.get('ks_normal_p') for x in t], '.2g')} | {ms([x.get('component_excess_kurtosis') for x in t], '.2f')} | "
-                    f"{ms([x.get('gamma_shape') for x in t], '.2f')}, p {ms([x.get('ks_gamma_p') for x in t], '.2g')} | "
+                    f"{largest([x.get('ks_normal_p') for x in t])} | {ms([x.get('component_excess_kurtosis') for x in t], '.1f')} | "
+                    f"{ms([x.get('gamma_shape') for x in t], '.2f')}, p {largest([x.get('ks_gamma_p') for x in t])} | "
                     f"{ms([w.get('sideways_momentum_share_front') for w in ws])} |")
     return rows
 
@@ -183,15 +191,21 @@ def write_report(bed, h, wall, seeds, failed, timing, structure=()) -> None:
         lines += ["", "## The front's structure", "",
                   "Per speed, mean +- sd over the seeds (tubedem.analysis.wave_structure, up to 5 tracked frames a run): up "
                   "over the piston speed; the axial deviator sigma_zz - p over p behind the front (section average), and the "
-                  "largest axial deviator of the 8 section cells (min / max over the cells, MPa); the transverse velocity "
+                  "spread of the axial deviator over the 8 section cells (the lowest and the highest cell of a bin, each as its median over the bins behind the front, MPa); the transverse velocity "
                   "components at the front against a normal (Kolmogorov-Smirnov p, fitted mean and sd, so optimistic) and "
-                  "their excess kurtosis; the magnitude's gamma shape and its KS p; the sideways share sum m|v_perp| / "
+                  "their excess kurtosis; the magnitude's gamma shape and its KS p (the largest p over the seeds); the sideways share sum m|v_perp| / "
                   "sum m|v_z| at the front.", "",
                   "| piston (m/s) | runs | up / piston | (sigma_zz - p)/p behind | cells' sigma_zz - p, min / max (MPa) | "
                   "KS p, normal | excess kurtosis | gamma shape, KS p | sideways momentum share |",
                   "|---|---|---|---|---|---|---|---|---|", *structure]
     if failed:
-        lines += ["", "Runs that did not finish: " + "; ".join(f"{p.label} ({p.status}: {p.error})" for p in failed)]
+        def why(p):
+            viol = ((p.summary or {}).get("stability") or {}).get("violations") or {}
+            return p.error or ", ".join(f"{k} from frame {v.get('frame')}" for k, v in viol.items()) or "-"
+
+        lines += ["", "Runs left out (did not finish, or flagged by the stability instruments; "
+                      f"`numerics.max_overlap_over_radius` is {0.05:g} of r): "
+                  + "; ".join(f"{p.label} ({p.status}: {why(p)})" for p in failed)]
     if timing:
         lines += ["", f"The 20 m/s point, 2 seeds, as a sweep: {timing[1]:.1f} s at --jobs 1, {timing[2]:.1f} s at --jobs 2 "
                       f"(each run is itself 2 MPI processes on this 2-core machine)."]

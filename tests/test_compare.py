@@ -8,6 +8,7 @@ import math
 import pytest
 
 from conftest import run_cli
+from tubedem import open_run
 from tubedem.study.compare import compare, side
 
 
@@ -42,7 +43,7 @@ def make_sweep(path, values):
 def test_single_runs_use_their_own_intervals(tmp_path):
     a = make_run(tmp_path / "a", 0.0100, (0.0096, 0.0104), us=300.0, se=3.0)
     b = make_run(tmp_path / "b", 0.0104, (0.0098, 0.0110), us=330.0, se=4.0)
-    r = compare(side(a), side(b))
+    r = compare(side(a, open_run), side(b, open_run))
     q = r["quantities"]["friction_length_fit_m"]
     assert q["a"]["spread"] == pytest.approx(0.0008 / 3.92) and q["b"]["spread"] == pytest.approx(0.0012 / 3.92)
     assert q["rel_difference"] == pytest.approx(0.04)
@@ -57,7 +58,7 @@ def test_single_runs_use_their_own_intervals(tmp_path):
 def test_sweeps_are_seeds_and_their_sd_the_yardstick(tmp_path):
     a = make_sweep(tmp_path / "sa", [0.010, 0.011, 0.012])
     b = make_sweep(tmp_path / "sb", [0.0115, 0.0125])
-    q = compare(side(a), side(b))["quantities"]["friction_length_fit_m"]
+    q = compare(side(a, open_run), side(b, open_run))["quantities"]["friction_length_fit_m"]
     assert q["a"]["n"] == 3 and q["a"]["from"] == "seed sd" and q["a"]["spread"] == pytest.approx(0.001)
     assert q["b"]["spread"] == pytest.approx(math.sqrt(0.5e-6))
     assert q["rel_difference"] == pytest.approx(0.012 / 0.011 - 1)         # 9.1% against a spread of 11.1%

@@ -4,6 +4,7 @@ writes a summary.json from its scene, so the machinery is tested in seconds."""
 from __future__ import annotations
 
 import csv
+import json
 import os
 import signal
 import subprocess
@@ -98,6 +99,13 @@ def test_sweep_runs_resumes_and_writes_one_row_per_run(scene_file, fake, tmp_pat
     Sweep(pts, out, command=fake).run(jobs=2)
     status = [r["status"] for r in read_csv(out / "sweep.csv")]
     assert status.count("skipped") == 4 and status.count("failed") == 2
+    # a finished run the instruments flagged stays unstable on a resumed sweep, out of seeds.csv
+    flagged = out / by[(0.1, 15485863)]["run_dir"] / "summary.json"
+    flagged.write_text(json.dumps({**json.loads(flagged.read_text()), "stable": False}))
+    Sweep(plan(scene_file, {"piston.speed_m_s": [0.1, 0.2, 0.3]}, seeds=2), out, command=fake).run(jobs=2)
+    rows = {(float(r["piston.speed_m_s"]), int(r["seed"])): r["status"] for r in read_csv(out / "sweep.csv")}
+    assert rows[(0.1, 15485863)] == "unstable" and rows[(0.1, 15486863)] == "skipped"
+    assert int({float(r["piston.speed_m_s"]): r for r in read_csv(out / "seeds.csv")}[0.1]["runs"]) == 1
 
 
 def test_the_same_sweep_on_a_dask_cluster(scene_file, fake, tmp_path):

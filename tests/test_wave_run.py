@@ -77,3 +77,25 @@ def test_wave_outputs_in_the_run_directory(shock_run):
     assert sum(r["used"] == "1" for r in rows) == s["wave_frames_used"]
     assert (d / "wave_front.png").stat().st_size > 10_000
     assert "pressure_pa" in open(d / "profiles.csv").readline()      # the tracked field is written
+
+
+@pytest.mark.liggghts
+def test_the_fronts_structure(shock_run):
+    """Borg & Vogler 3.4, Menikoff & Kober Fig. 11 on this bed. Bounds from the same 6 seeds (bench/SEEDS.md,
+    re-analysed with tubedem.analysis.wave_structure): (sigma_zz - p)/p behind the front was 0.539 +- 0.013
+    (0.523-0.558); the sideways momentum share at the front 0.207 +- 0.007 (0.199-0.219); the transverse
+    velocity components are heavy-tailed (excess kurtosis 1.9-8.3) and fail the normal KS test (p < 1e-4)
+    on every seed. Bounds: mean +- 3 sd, and the physics for the rest."""
+    d, s = shock_run
+    w = s["wave_structure"]
+    assert w["frames"] == 5 and w["cells"] == 8
+    assert abs(w["szz_minus_p_over_p_behind"] - 0.539) < 3 * 0.013
+    # the section value lies inside the cells' envelope, and the axial deviator is compressive everywhere
+    assert 0 < w["szz_minus_p_cells_min_pa"] < w["szz_minus_p_behind_pa"] < w["szz_minus_p_cells_max_pa"]
+    assert abs(w["sideways_momentum_share_front"] - 0.207) < 3 * 0.007
+    t = w["transverse_velocity"]
+    assert t["samples"] > 1000 and t["component_excess_kurtosis"] > 0.5 and t["ks_normal_p"] < 1e-3
+    assert 0 < w["sideways_energy_share"]["behind"] < w["sideways_energy_share"]["front"] < 0.2
+    rows = list(csv.DictReader(open(d / "wave_structure.csv")))
+    assert len(rows) >= 8 and "szz_minus_p_max_pa" in rows[0]
+    assert (d / "wave_structure.png").stat().st_size > 10_000

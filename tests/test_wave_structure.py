@@ -39,7 +39,7 @@ def bed(seed: int, n: int = 40000, vperp=None, s_behind=(1.0e6, 1.2e6, 2.0e6)):
 
 
 def analyse(frames, zone=0.002):
-    fronts = {f.timestep: Z_FRONT for f in frames}
+    fronts = {f.timestep: (Z_FRONT, 0.04) for f in frames}       # the front, and the piston at the top of the bed
     return WaveStructure(SECTION, fronts, bin_m=BIN, behind_m=0.015, ahead_m=0.008, zone_m=zone).run(frames)
 
 
@@ -66,6 +66,8 @@ def test_deviators_behind_the_front_are_the_imposed_ones():
     assert np.all(r.szz_minus_p_min_pa[behind] <= r.szz_minus_p_pa[behind] + 1e-6)
     assert np.all(r.szz_minus_p_max_pa[behind] >= r.szz_minus_p_pa[behind] - 1e-6)
     assert s["szz_minus_p_behind_pa"] == pytest.approx(2.0e6 - p, rel=1e-9)
+    assert s["szz_minus_p_cells_lowest_pa"] <= s["szz_minus_p_cells_min_pa"] < s["szz_minus_p_behind_pa"] \
+        < s["szz_minus_p_cells_max_pa"] <= s["szz_minus_p_cells_highest_pa"]
     assert s["szz_minus_p_over_p_behind"] == pytest.approx((2.0e6 - p) / p, rel=1e-9)
     assert s["frames"] == 2
 
@@ -93,3 +95,20 @@ def test_pick_frames_spreads_over_the_tracked_ones():
     steps, used = list(range(0, 100, 10)), [False, True, True, True, True, True, True, True, False, False]
     assert pick_frames(steps, used, 10) == [10, 20, 30, 40, 50, 60, 70]
     assert pick_frames(steps, used, 3) == [10, 40, 70]
+
+
+def test_a_bin_is_averaged_over_the_frames_it_lies_in():
+    """A frame whose piston is nearer the front contributes nothing beyond it: the bins there keep the
+    full stress of the frame that covers them, not half of it."""
+    near = bed(6)
+    keep = near.columns["z"] <= 0.03
+    near = Frame(timestep=near.timestep, time_s=None, box=near.box,
+                 columns={k: v[keep] for k, v in near.columns.items()})
+    far = bed(7)
+    ws = WaveStructure(SECTION, {near.timestep: (Z_FRONT, 0.03), far.timestep: (Z_FRONT, 0.04)},
+                       bin_m=BIN, behind_m=0.015, ahead_m=0.008, zone_m=0.002).run([near, far])
+    r = ws.results
+    p = (1.0e6 + 1.2e6 + 2.0e6) / 3
+    both, one = (r.xi_m > 0.003) & (r.xi_m < 0.01), r.xi_m > 0.0105
+    assert np.all(r.frames_covering[both] == 2) and np.all(r.frames_covering[one] == 1)
+    assert np.allclose(r.szz_minus_p_pa[both | one], 2.0e6 - p, rtol=1e-9)

@@ -57,13 +57,15 @@ def section_cells(section, sectors: int = 4):
 
 
 class WaveStructure(FrameAnalysis):
-    """Fed the dump frames of the tracked front; ``fronts_z_m`` maps a frame's step to its front's z."""
+    """Fed the dump frames of the tracked front; ``fronts_z_m`` maps a frame's step to the z of its front
+    and of the piston face. A bin is averaged over the frames in which it lies wholly between the end
+    plate (z = 0) and the piston."""
 
-    def __init__(self, section, fronts_z_m: dict[int, float], *, bin_m: float, behind_m: float, ahead_m: float,
-                 zone_m: float, sectors: int = 4, stress: str = "c_stress"):
+    def __init__(self, section, fronts_z_m: dict[int, tuple[float, float]], *, bin_m: float, behind_m: float,
+                 ahead_m: float, zone_m: float, sectors: int = 4, stress: str = "c_stress"):
         super().__init__()
         self.section = section
-        self.fronts = dict(fronts_z_m)
+        self.fronts = {int(k): (float(v[0]), float(v[1])) for k, v in fronts_z_m.items()}
         self.bin_m, self.behind_m, self.ahead_m, self.zone_m = float(bin_m), float(behind_m), float(ahead_m), float(zone_m)
         self.sectors = int(sectors)
         self.stress = stress
@@ -75,6 +77,7 @@ class WaveStructure(FrameAnalysis):
         n_cells = 2 * self.sectors
         self._s = np.zeros((n_bins, n_cells, 3))        # sum of -S_xx, -S_yy, -S_zz per bin and cell
         self._count = np.zeros((n_bins, n_cells), np.int64)
+        self._covered = np.zeros(n_bins, np.int64)       # frames in which the bin lies inside the bed
         self._vperp: list[np.ndarray] = []
         self._vxy: list[np.ndarray] = []
         self._mom = np.zeros(2)                          # sum m|v_perp|, sum m|v_z| at the front
@@ -85,8 +88,10 @@ class WaveStructure(FrameAnalysis):
         step = int(frame.timestep)
         if step not in self.fronts:
             return
-        z_f = self.fronts[step]
+        z_f, z_p = self.fronts[step]
         x, y, z, r = frame["x"], frame["y"], frame["z"], frame["radius"]
+        tol = 1e-9 * self.bin_m                          # round-off of the edges
+        self._covered += (z_f + self._edges[:-1] >= -tol) & (z_f + self._edges[1:] <= z_p + tol)
         xi = z - z_f
         b = np.searchsorted(self._edges, xi, side="right") - 1
         ok = (b >= 0) & (b < len(self._edges) - 1) & np.isfinite(xi)
@@ -111,12 +116,14 @@ class WaveStructure(FrameAnalysis):
         self.results.steps.append(step)
 
     def _conclude(self):
-        res, n_frames = self.results, max(len(self.results.steps), 1)
-        vol_cell = self._areas[None, :] * self.bin_m * n_frames            # m^3 summed over the frames
+        res = self.results
+        frames = np.where(self._covered > 0, self._covered, np.nan)[:, None]
+        vol_cell = self._areas[None, :] * self.bin_m * frames               # m^3 summed over the frames
         cell_s = self._s / vol_cell[..., None]                              # bin x cell x (xx, yy, zz), Pa
-        sec_s = self._s.sum(axis=1) / (self.section.area_m2 * self.bin_m * n_frames)
+        sec_s = self._s.sum(axis=1) / (self.section.area_m2 * self.bin_m * frames)
         res.xi_m = 0.5 * (self._edges[:-1] + self._edges[1:])
         res.grains = self._count.sum(axis=1)
+        res.frames_covering = self._covered.copy()
         res.pressure_pa = sec_s.mean(axis=1)
 
         def deviators(s):
@@ -124,7 +131,7 @@ class WaveStructure(FrameAnalysis):
             return {"szz_minus_p": s[..., 2] - p, "p_minus_sxx": p - s[..., 0], "p_minus_syy": p - s[..., 1]}
 
         sec_d, cell_d = deviators(sec_s), deviators(cell_s)
-        empty = self._count == 0
+        empty = (self._count == 0) | (self._covered == 0)[:, None]
         for name in DEVIATORS:
             res[f"{name}_pa"] = sec_d[name]
             cells = np.where(empty, np.nan, cell_d[name])
@@ -142,15 +149,17 @@ class WaveStructure(FrameAnalysis):
                 for i in range(len(r.xi_m))]
 
     def summary(self, behind_pa: float | None = None) -> dict:
-        """summary.json's ``wave_structure``: the largest deviators behind the front (section value and the
-        cells' envelope), relative to the plateau pressure when given, the velocity tests and the shares."""
+        """summary.json's ``wave_structure``: the deviators behind the front (the section value's median over
+        the bins, the cells' envelope as its median over the bins and its extremes), the velocity tests
+        and the shares."""
         r = self.results
         behind = (r.xi_m > self.zone_m) & (r.grains > 0)
 
-        def peak(key):
+        def envelope(key, how):
+            """The cells' envelope behind the front: its median over the bins, or its extreme."""
             v = r[key][behind]
             v = v[np.isfinite(v)]
-            return float(v[np.argmax(np.abs(v))]) if v.size else None
+            return None if not v.size else float({"median": np.median, "min": np.min, "max": np.max}[how](v))
 
         out = {"frames": len(r.steps), "bin_m": self.bin_m, "front_zone_half_width_m": self.zone_m,
                "cells": int(2 * self.sectors), "transverse_velocity": r.transverse,
@@ -158,8 +167,10 @@ class WaveStructure(FrameAnalysis):
                "sideways_energy_share": {k: _num(v) for k, v in r.sideways_energy_share.items()}}
         for name in DEVIATORS:
             out[f"{name}_behind_pa"] = _num(_median(r[f"{name}_pa"][behind]))
-            out[f"{name}_cells_min_pa"] = peak(f"{name}_min_pa")
-            out[f"{name}_cells_max_pa"] = peak(f"{name}_max_pa")
+            out[f"{name}_cells_min_pa"] = envelope(f"{name}_min_pa", "median")      # a bin's lowest cell, typically
+            out[f"{name}_cells_max_pa"] = envelope(f"{name}_max_pa", "median")
+            out[f"{name}_cells_lowest_pa"] = envelope(f"{name}_min_pa", "min")     # the lowest cell of any bin
+            out[f"{name}_cells_highest_pa"] = envelope(f"{name}_max_pa", "max")
         p = _median(r.pressure_pa[behind])
         out["pressure_behind_pa"] = _num(p)
         if p and math.isfinite(p) and p > 0:

@@ -22,10 +22,11 @@ def add_compare_parser(subparsers):
 
 
 def run_compare(args) -> int:
+    from tubedem.api import open_run
     from tubedem.errors import UserInputError
     from tubedem.study.compare import compare, plot_compare, side, write_compare
 
-    a, b = side(args.a), side(args.b)
+    a, b = side(args.a, open_run), side(args.b, open_run)
     result = compare(a, b)
     if not result["quantities"]:
         raise UserInputError(f"compare {args.a} {args.b}: no quantity both have (allowed: runs with a friction fit "

@@ -99,6 +99,10 @@ def _cmd_report(args) -> int:
 
     if not Path(args.run_dir).is_dir():
         raise UserInputError(f"run directory {args.run_dir}: not found")
+    if args.reanalyse:
+        from tubedem.run.reanalyse import reanalyse
+
+        reanalyse(args.run_dir)           # writes the plots and report.md too
     for p in make_report(args.run_dir):
         print(p)
     return 0
@@ -168,6 +172,9 @@ def build_parser() -> argparse.ArgumentParser:
     k.set_defaults(func=_cmd_pack)
     p = sub.add_parser("report", help="redraw the plots and report.md of a finished run directory")
     p.add_argument("run_dir")
+    p.add_argument("--reanalyse", action="store_true",
+                   help="first make the measurements again from the run's dumps and logs (profiles.csv, "
+                        "summary.json), without LIGGGHTS: brings an earlier run up to this version's analysis")
     p.set_defaults(func=_cmd_report)
     e = sub.add_parser("explain", help="which effects a scene turns on, why, and the LIGGGHTS commands they add")
     e.add_argument("scene")

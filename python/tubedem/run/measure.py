@@ -169,10 +169,10 @@ class Measurements:
         d, lid = self._mean_diameter_m, self.bed.lid_z_m
         steps = pick_frames(res.timesteps, waves.used, WAVE_STRUCTURE_FRAMES)
         index = {int(t): k for k, t in enumerate(res.timesteps)}
-        fronts = {t: lid - float(waves.front_m[index[t]]) for t in steps}
-        behind = min(float(z_p[index[t]]) - z_f for t, z_f in fronts.items()) - exclude_m
+        fronts = {t: (lid - float(waves.front_m[index[t]]), float(z_p[index[t]])) for t in steps}
+        behind = max(z_pt - z_f for z_f, z_pt in fronts.values()) - exclude_m
         zone = max(0.5 * float(waves.thickness_median_m), d) if math.isfinite(waves.thickness_median_m) else d
-        ahead = max(d, min(4.0 * zone, min(fronts.values())))
+        ahead = max(d, min(4.0 * zone, max(z_f for z_f, _ in fronts.values())))
         ws = WaveStructure(self.section, fronts, bin_m=max(self.scene.slice_width_m, 0.5 * d),
                            behind_m=max(behind, 2.0 * zone), ahead_m=ahead, zone_m=zone)
         files = [f for f in frame_files(self.out / "dumps") if frame_step(f) in fronts]

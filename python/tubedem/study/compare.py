@@ -19,7 +19,6 @@ from pathlib import Path
 
 import numpy as np
 
-from tubedem.api import RunResult, open_run
 from tubedem.errors import UserInputError
 
 __all__ = ["QUANTITIES", "Side", "compare", "plot_compare", "side"]
@@ -38,9 +37,10 @@ AGREE_REL = 0.05
 
 
 class Side:
-    """The runs of one side: ``label``, ``runs`` (:class:`~tubedem.api.RunResult`)."""
+    """The runs of one side: ``label``, ``runs`` (:class:`~tubedem.api.RunResult` or anything with a
+    ``summary`` dict and ``profiles``)."""
 
-    def __init__(self, label: str, runs: list[RunResult]):
+    def __init__(self, label: str, runs: list):
         self.label, self.runs = label, runs
 
     def value(self, key: str) -> dict | None:
@@ -63,8 +63,9 @@ class Side:
                 "n": 1}
 
 
-def side(path: str | Path) -> Side:
-    """A run directory, or a sweep directory whose finished runs are the seeds of one side."""
+def side(path: str | Path, open_run) -> Side:
+    """A run directory, or a sweep directory whose finished runs are the seeds of one side;
+    ``open_run`` opens one run directory (:func:`tubedem.api.open_run`)."""
     p = Path(path)
     if (p / "summary.json").is_file():
         return Side(str(p), [open_run(p)])

@@ -124,7 +124,9 @@ def _run_point(point: SweepPoint, run_dir: str, command: list[str]) -> SweepPoin
     out = Path(run_dir)
     summary_file = out / "summary.json"
     if summary_file.is_file():
-        point.status, point.summary = "skipped", json.loads(summary_file.read_text())
+        point.summary = json.loads(summary_file.read_text())
+        # a finished point keeps its verdict on a resumed sweep: an unstable run is not counted as done
+        point.status = "unstable" if point.summary.get("stable") is False else "skipped"
         return point
     scene_file = Path(str(out) + ".toml")
     scene_file.write_text(point.scene_text)

@@ -1,0 +1,62 @@
+"""The measurements of a finished run made again from its own files, without running LIGGGHTS.
+
+An analysis that changed (a new measurement, a corrected one) can be brought to runs made before it:
+``reanalyse(run_dir)`` reads the run's scene (inputs/scene.toml), its bed and stage times
+(packing/state.json), the piston log (logs/log.piston) and the thermo interval of its piston script
+(inputs/in.piston), and runs :class:`~tubedem.run.measure.Measurements` on its dumps, which rewrites
+profiles.csv, summary.json, the plots and report.md (the dumps, logs and packing stay as they are).
+A run with a step-halving replay is refused: the replay's verdict lives only in the summary it made.
+"""
+from __future__ import annotations
+
+import json
+import re
+from dataclasses import replace
+from pathlib import Path
+
+from tubedem.errors import UserInputError
+from tubedem.io.logs import read_log
+from tubedem.run.measure import Measurements
+from tubedem.run.results import PistonResult
+from tubedem.run.rundir import RunDir
+
+__all__ = ["reanalyse"]
+
+_THERMO_RE = re.compile(r"^variable\s+thermo_every\s+index\s+(\d+)", re.M)
+_HELD_RE = re.compile(r"^tubedem: piston held from step (\d+)", re.M)
+
+
+def reanalyse(run_dir: str | Path) -> dict:
+    """summary.json of ``run_dir`` made again from its dumps; UserInputError for what is not a finished run."""
+    from tubedem.scene import load
+
+    path = Path(run_dir)
+    summary_file = path / "summary.json"
+    if not summary_file.is_file() or (path / "FAILED").exists():
+        raise UserInputError(f"run directory {path}: not a finished run (no summary.json, or FAILED)")
+    try:
+        old = json.loads(summary_file.read_text())
+    except (OSError, ValueError) as exc:
+        raise UserInputError(f"{summary_file}: cannot be read ({exc.__class__.__name__})") from None
+    if (old.get("stability") or {}).get("step_halving_replay"):
+        raise UserInputError(f"run directory {path}: has a step-halving replay, whose verdict a re-analysis would "
+                             f"lose; allowed: runs without output.step_halving_replay")
+    scene = load(path / "inputs" / "scene.toml")
+    if old.get("scene_file"):
+        scene = replace(scene, source=str(old["scene_file"]))       # the file the run was started from
+    bed, wall, steps = RunDir(path).load_state()
+    steps = {**(old.get("steps") or {}), **steps}                    # state.json was saved before the piston stage
+    try:
+        script = (path / "inputs" / "in.piston").read_text()
+        log_text = (path / "logs" / "log.piston").read_text(encoding="utf-8", errors="replace")
+    except OSError as exc:
+        raise UserInputError(f"run directory {path}: {exc.filename} cannot be read ({exc.strerror})") from None
+    every = _THERMO_RE.search(script)
+    if every is None:
+        raise UserInputError(f"{path / 'inputs' / 'in.piston'}: no thermo_every variable (not a tubedem piston script)")
+    held = _HELD_RE.search(log_text)
+    log = read_log(path / "logs" / "log.piston").without_empty_runs()
+    piston = PistonResult(log, int(steps.get("piston", 0)), int(every.group(1)), None,
+                          int(held.group(1)) if held else None)
+    wall = {**wall, **{k: v for k, v in (old.get("stage_wall_time_s") or {}).items() if k not in wall}}
+    return Measurements(scene, path, bed, piston, wall, steps).analyse()
