@@ -103,7 +103,7 @@ def main() -> int:
     write_law(law, out / "compaction_law.json")
     summaries = runs_of_sweep(out)
     h = hugoniot(summaries, law)
-    write_hugoniot(h, out)
+    write_hugoniot(h, out, law)
     old_json = ROOT / "bench" / f"hugoniot{bed.suffix}.json"
     timing = {}
     if not args.time_jobs and old_json.is_file():        # a report run keeps the timing measured before

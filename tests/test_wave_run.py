@@ -82,17 +82,20 @@ def test_wave_outputs_in_the_run_directory(shock_run):
 @pytest.mark.liggghts
 def test_the_fronts_structure(shock_run):
     """Borg & Vogler 3.4, Menikoff & Kober Fig. 11 on this bed. Bounds from the same 6 seeds (bench/SEEDS.md,
-    re-analysed with tubedem.analysis.wave_structure): (sigma_zz - p)/p behind the front was 0.539 +- 0.013
-    (0.523-0.558); the sideways momentum share at the front 0.207 +- 0.007 (0.199-0.219); the transverse
-    velocity components are heavy-tailed (excess kurtosis 1.9-8.3) and fail the normal KS test (p < 1e-4)
-    on every seed. Bounds: mean +- 3 sd, and the physics for the rest."""
+    shock): (sigma_zz - p)/p behind the front was 0.532 +- 0.024 (0.506-0.570); the sideways momentum share
+    at the front 0.207 +- 0.006 (0.199-0.219); the transverse velocity components are heavy-tailed
+    (excess kurtosis 1.9-8.2) and fail the normal KS test (p at most 4e-7) on every seed; the cells'
+    envelope behind the front (medians over the bins) was 2.4-4.5 MPa low and 10.7-13.5 MPa high
+    about a section value of 6.2-7.8 MPa. Bounds: mean +- 3 sd, and the physics for the rest."""
     d, s = shock_run
     w = s["wave_structure"]
     assert w["frames"] == 5 and w["cells"] == 8
-    assert abs(w["szz_minus_p_over_p_behind"] - 0.539) < 3 * 0.013
-    # the section value lies inside the cells' envelope, and the axial deviator is compressive everywhere
+    assert abs(w["szz_minus_p_over_p_behind"] - 0.532) < 3 * 0.024
+    # the section value lies inside the cells' envelope, and the axial deviator is compressive in most cells
+    assert w["szz_minus_p_cells_lowest_pa"] <= w["szz_minus_p_cells_min_pa"]
     assert 0 < w["szz_minus_p_cells_min_pa"] < w["szz_minus_p_behind_pa"] < w["szz_minus_p_cells_max_pa"]
-    assert abs(w["sideways_momentum_share_front"] - 0.207) < 3 * 0.007
+    assert w["szz_minus_p_cells_max_pa"] <= w["szz_minus_p_cells_highest_pa"]
+    assert abs(w["sideways_momentum_share_front"] - 0.207) < 3 * 0.0064
     t = w["transverse_velocity"]
     assert t["samples"] > 1000 and t["component_excess_kurtosis"] > 0.5 and t["ks_normal_p"] < 1e-3
     assert 0 < w["sideways_energy_share"]["behind"] < w["sideways_energy_share"]["front"] < 0.2

@@ -28,7 +28,7 @@ def run_hugoniot(args) -> int:
         except (OSError, ValueError) as exc:
             raise UserInputError(f"--law {args.law}: not a readable compaction_law.json ({exc.__class__.__name__})") from None
     h = hugoniot(runs_of_sweep(args.sweep_dir), law=law)
-    for p in write_hugoniot(h, args.sweep_dir):
+    for p in write_hugoniot(h, args.sweep_dir, law):
         print(p, file=sys.stderr)
     json.dump({"us_up_fit": h["us_up_fit"], "us_up_power_fit": h["us_up_power_fit"],
                "points": len(h["points"])}, sys.stdout, indent=2)

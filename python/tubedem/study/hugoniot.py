@@ -147,8 +147,9 @@ def hugoniot(summaries: list[dict], law: dict | None = None) -> dict:
             "reference_borg_vogler": {"mesoscale_WC": "Us = 1.410 up + 399 m/s", "experiment_WC": "Us = 1.456 up + 452.8 m/s"}}
 
 
-def write_hugoniot(h: dict, out_dir: str | Path) -> list[Path]:
-    """hugoniot.json, hugoniot_us_up.png and hugoniot_stress_density.png in ``out_dir``."""
+def write_hugoniot(h: dict, out_dir: str | Path, law: dict | None = None) -> list[Path]:
+    """hugoniot.json, hugoniot_us_up.png and hugoniot_stress_density.png in ``out_dir``; with the
+    bed's ``law``, the stress-density plane shows the law's axial stress and the continuum states."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -176,6 +177,18 @@ def write_hugoniot(h: dict, out_dir: str | Path) -> list[Path]:
         ax.plot([rho0, rho1], [0.0, p["axial_stress_pa"] / 1e6], "k:", lw=0.8)        # Rayleigh line
         ax.errorbar(rho1, p["axial_stress_pa"] / 1e6, xerr=rho_s * p["solid_fraction_behind_spread"],
                     yerr=p["axial_stress_pa_spread"] / 1e6, fmt="o", capsize=2)
+    if law is not None:
+        phi = np.asarray(law["solid_fraction"], float)
+        top = max([p["solid_fraction_behind"] for p in pts]
+                  + [p["continuum"]["solid_fraction"] for p in pts if p.get("continuum")]) + 0.002
+        keep = phi <= top
+        ax.plot(rho_s * phi[keep], np.asarray(law["axial_stress_pa"], float)[keep] / 1e6, "-", color="grey",
+                label="the bed's slow compaction law")
+        cs = [(rho_s * p["continuum"]["solid_fraction"], p["continuum"]["axial_stress_pa"] / 1e6)
+              for p in pts if p.get("continuum")]
+        if cs:
+            ax.plot(*zip(*cs), "s", mfc="none", color="grey", label="continuum shock on it")
+        ax.legend(fontsize="small")
     ax.set_xlabel("bulk density behind the front (kg/m^3)"); ax.set_ylabel("axial stress behind (MPa)")
     fig.tight_layout(); fig.savefig(out / "hugoniot_stress_density.png", dpi=120); plt.close(fig)
     paths.append(out / "hugoniot_stress_density.png")
