@@ -379,13 +379,17 @@ def test_export_writes_every_frame_in_mm_and_refuses_to_overwrite(dumps, tmp_pat
     out = tmp_path / "bed.xyz"
     proc = run_cli("export", run, "--to", "xyz", "--out", out)
     assert proc.returncode == 0, proc.stderr
-    u = mda.Universe(str(out))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")          # MDAnalysis guessing masses and elements of an XYZ file
+        u = mda.Universe(str(out))
     assert u.trajectory.n_frames == len(frames)
     for ts, f in zip(u.trajectory, frames):
         assert np.allclose(ts.positions[:, 2], 1e3 * f["z"], atol=1e-5)
     pdb = tmp_path / "bed.pdb"
     assert run_cli("export", run, "--to", "pdb", "--out", pdb).returncode == 0
-    p = mda.Universe(str(pdb))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        p = mda.Universe(str(pdb))
     assert np.allclose(p.atoms.tempfactors, 1e3 * frames[0]["radius"], atol=1e-2)
     before = out.read_bytes()
     proc = run_cli("export", run, "--to", "xyz", "--out", out)
