@@ -17,13 +17,13 @@ from pathlib import Path
 from tubedem.errors import UserInputError
 from tubedem.io.logs import read_log
 from tubedem.run.measure import Measurements
+from tubedem.run.piston import _HELD_RE          # the line inc.hold prints when the piston stops
 from tubedem.run.results import PistonResult
 from tubedem.run.rundir import RunDir
 
 __all__ = ["reanalyse"]
 
 _THERMO_RE = re.compile(r"^variable\s+thermo_every\s+index\s+(\d+)", re.M)
-_HELD_RE = re.compile(r"^tubedem: piston held from step (\d+)", re.M)
 
 
 def reanalyse(run_dir: str | Path) -> dict:
