@@ -27,7 +27,7 @@ from collections.abc import Iterable
 import numpy as np
 from scipy import stats
 
-from tubedem.analysis.base import FrameAnalysis, Results
+from tubedem.analysis.base import FrameAnalysis
 from tubedem.io.dumps import Frame
 
 __all__ = ["WaveStructure", "section_cells", "plot_structure", "STRUCTURE_CSV_COLUMNS"]
@@ -132,12 +132,11 @@ class WaveStructure(FrameAnalysis):
 
         sec_d, cell_d = deviators(sec_s), deviators(cell_s)
         empty = (self._count == 0) | (self._covered == 0)[:, None]
+        no_cell = empty.all(axis=1)
         for name in DEVIATORS:
             res[f"{name}_pa"] = sec_d[name]
-            cells = np.where(empty, np.nan, cell_d[name])
-            with np.errstate(all="ignore"):
-                res[f"{name}_min_pa"] = np.where(empty.all(axis=1), np.nan, np.nanmin(np.where(empty, np.inf, cells), axis=1))
-                res[f"{name}_max_pa"] = np.where(empty.all(axis=1), np.nan, np.nanmax(np.where(empty, -np.inf, cells), axis=1))
+            res[f"{name}_min_pa"] = np.where(no_cell, np.nan, np.where(empty, np.inf, cell_d[name]).min(axis=1))
+            res[f"{name}_max_pa"] = np.where(no_cell, np.nan, np.where(empty, -np.inf, cell_d[name]).max(axis=1))
         res.transverse = _transverse(np.concatenate(self._vxy) if self._vxy else np.empty(0),
                                      np.concatenate(self._vperp) if self._vperp else np.empty(0))
         res.sideways_momentum_share = float(self._mom[0] / self._mom[1]) if self._mom[1] > 0 else math.nan
@@ -148,7 +147,7 @@ class WaveStructure(FrameAnalysis):
         return [tuple(float(r[k][i]) if k != "grains" else int(r[k][i]) for k in STRUCTURE_CSV_COLUMNS)
                 for i in range(len(r.xi_m))]
 
-    def summary(self, behind_pa: float | None = None) -> dict:
+    def summary(self) -> dict:
         """summary.json's ``wave_structure``: the deviators behind the front (the section value's median over
         the bins, the cells' envelope as its median over the bins and its extremes), the velocity tests
         and the shares."""

@@ -29,12 +29,8 @@ def add_export_parser(subparsers):
 def run_export(args) -> int:
     from tubedem.api import open_run
     from tubedem.errors import UserInputError
-    from tubedem.io.export import FORMATS, LENGTH_UNITS, export
+    from tubedem.io.export import export
 
-    if args.to not in FORMATS:
-        raise UserInputError(f"--to {args.to}: allowed: {', '.join(FORMATS)}")
-    if args.length_unit not in LENGTH_UNITS:
-        raise UserInputError(f"--length-unit {args.length_unit}: allowed: {', '.join(LENGTH_UNITS)}")
     run = open_run(args.run_dir)          # a finished run, or one line and exit 2
     out = Path(args.out) if args.out else Path(f"{run.path.resolve().name}.{args.to}")
     if out.exists() or out.is_symlink():

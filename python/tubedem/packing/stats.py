@@ -77,7 +77,6 @@ def near_pairs(pos, r, extra_m: float = 0.0, classes=None, halves: int = 1):
         with ThreadPoolExecutor(2, thread_name_prefix="tubedem-pairs") as pool:
             (ii0, jj0), (ii1, jj1) = pool.map(search, (0, 1))
         ii, jj = ii0 + ii1, jj0 + jj1
-    ii, jj = [a for a in ii if len(a)], [b for b in jj if len(b)]     # i and j of a search: one length
     if not ii:
         return np.empty(0, np.int64), np.empty(0, np.int64)
     i = np.concatenate(ii)
@@ -93,12 +92,12 @@ def _class_pairs(pos, ia, ib, cut, same, z_cut, part):
     one grain below the cut, the upper half a pair with both above)."""
     none = (np.empty(0, np.int64), np.empty(0, np.int64))
     if z_cut is not None:
-        za, zb = pos[ia, 2], pos[ib, 2]
+        za = pos[ia, 2]
         if same:
             keep_a = za < z_cut + cut if part == 0 else za >= z_cut
-            ia = ia[keep_a]
-            own = pos[ia, 2] < z_cut if part == 0 else None
+            ia, own = ia[keep_a], za[keep_a] < z_cut
         else:
+            zb = pos[ib, 2]
             ia = ia[za < z_cut] if part == 0 else ia[za >= z_cut]
             ib = ib[zb < z_cut + cut] if part == 0 else ib[zb >= z_cut - cut]
     if ia.size == 0 or ib.size == 0:

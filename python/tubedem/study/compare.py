@@ -12,7 +12,6 @@ differences with their yardsticks. SI units.
 """
 from __future__ import annotations
 
-import csv
 import json
 import math
 from pathlib import Path
@@ -20,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from tubedem.errors import UserInputError
+from tubedem.study.sweep import finished_run_dirs
 
 __all__ = ["QUANTITIES", "Side", "compare", "plot_compare", "side"]
 
@@ -70,12 +70,7 @@ def side(path: str | Path, open_run) -> Side:
     if (p / "summary.json").is_file():
         return Side(str(p), [open_run(p)])
     if (p / "sweep.csv").is_file():
-        try:
-            with open(p / "sweep.csv", newline="") as fh:
-                rows = [r for r in csv.DictReader(fh) if r.get("status") in ("done", "skipped")]
-        except (OSError, csv.Error) as exc:
-            raise UserInputError(f"{p / 'sweep.csv'}: cannot be read ({exc.__class__.__name__})") from None
-        runs = [open_run(p / r["run_dir"]) for r in rows if (p / r.get("run_dir", "") / "summary.json").is_file()]
+        runs = [open_run(d) for d in finished_run_dirs(p) if (d / "summary.json").is_file()]
         if not runs:
             raise UserInputError(f"sweep directory {p}: no finished run in sweep.csv")
         return Side(str(p), runs)

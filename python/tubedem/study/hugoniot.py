@@ -35,21 +35,14 @@ NEEDED = ("wave_speed_m_s", "wave_particle_velocity_m_s", "wave_sigma_zz_behind_
 
 def runs_of_sweep(sweep_dir: str | Path) -> list[dict]:
     """The summaries of the finished runs of a sweep directory (sweep.csv and runs/*/summary.json)."""
-    import csv
+    from tubedem.study.sweep import finished_run_dirs
 
     root = Path(sweep_dir)
-    try:
-        with open(root / "sweep.csv") as fh:
-            rows = list(csv.DictReader(fh))
-    except OSError:
-        raise UserInputError(f"sweep directory {root}: no sweep.csv (allowed: the --out of `tubedem sweep`)") from None
     out = []
-    for r in rows:
-        if r.get("status") not in ("done", "skipped"):
-            continue
+    for run in finished_run_dirs(root):
         try:
-            s = json.loads((root / r["run_dir"] / "summary.json").read_text())
-        except (OSError, ValueError, KeyError):
+            s = json.loads((run / "summary.json").read_text())
+        except (OSError, ValueError):
             continue
         if all(isinstance(s.get(k), (int, float)) and math.isfinite(s[k]) for k in NEEDED):
             out.append(s)

@@ -151,6 +151,18 @@ def _run_point(point: SweepPoint, run_dir: str, command: list[str]) -> SweepPoin
 _RUNNING: set[subprocess.Popen] = set()        # the runs this process started (local executors)
 
 
+def finished_run_dirs(sweep_dir: str | os.PathLike) -> list[Path]:
+    """The run directories of ``sweep_dir/sweep.csv`` whose status is done or skipped (finished and
+    not flagged), in the file's order; a UserInputError when there is no readable sweep.csv."""
+    root = Path(sweep_dir)
+    try:
+        with open(root / "sweep.csv", newline="") as fh:
+            rows = list(csv.DictReader(fh))
+    except (OSError, UnicodeDecodeError, csv.Error):
+        raise UserInputError(f"sweep directory {root}: no sweep.csv (allowed: the --out of `tubedem sweep`)") from None
+    return [root / r["run_dir"] for r in rows if r.get("status") in ("done", "skipped") and r.get("run_dir")]
+
+
 def stop_running(grace_s: float = 30.0) -> None:
     """SIGTERM to every run this process started, then wait for each (it writes its FAILED)."""
     for proc in list(_RUNNING):
