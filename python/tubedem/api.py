@@ -216,12 +216,11 @@ class RunResult:
 
     @property
     def piston_z_m(self) -> np.ndarray:
-        """The piston face at each frame of profiles.csv, m (still from ``piston_held_from_step`` on)."""
-        from tubedem.geometry import piston_face_z_m
+        """The piston face at each frame of profiles.csv, m (still from ``piston_held_from_step`` on,
+        backing out from ``piston_reversed_from_step`` on)."""
+        from tubedem.geometry import piston_face_of_run
 
-        s = self.summary
-        return piston_face_z_m(self.profiles.step, float(s["bed_length_m"]), float(s["piston_speed_m_s"]),
-                               float(s["timestep_s"]), s.get("piston_held_from_step"))
+        return piston_face_of_run(self.profiles.step, self.summary)
 
     @property
     def slice_edges_m(self) -> np.ndarray:

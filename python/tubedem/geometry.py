@@ -198,10 +198,21 @@ class RectangularSection:
 Section = CircularSection | RectangularSection
 
 
-def piston_face_z_m(steps, lid_z_m: float, speed_m_s: float, dt_s: float, held_from_step: int | None = None):
+def piston_face_z_m(steps, lid_z_m: float, speed_m_s: float, dt_s: float, held_from_step: int | None = None,
+                    reversed_from_step: int | None = None):
     """The piston face at the given steps of the piston stage, m: from ``lid_z_m`` toward the end plate
-    (z = 0) at ``speed_m_s``, standing still from ``held_from_step`` on when the piston was held."""
+    (z = 0) at ``speed_m_s``, standing still from ``held_from_step`` on when the piston was held, and
+    backing out at the same speed from ``reversed_from_step`` on when it was unloaded."""
     steps = np.asarray(steps, float)
-    if held_from_step is not None:
-        steps = np.minimum(steps, float(held_from_step))
-    return lid_z_m - speed_m_s * steps * dt_s
+    stop = held_from_step if held_from_step is not None else reversed_from_step
+    travel = steps if stop is None else np.minimum(steps, float(stop))
+    if reversed_from_step is not None:
+        travel = travel - np.maximum(steps - float(reversed_from_step), 0.0)
+    return lid_z_m - speed_m_s * travel * dt_s
+
+
+def piston_face_of_run(steps, summary: dict):
+    """:func:`piston_face_z_m` at the given steps of a run, from its summary.json, m."""
+    return piston_face_z_m(steps, float(summary["bed_length_m"]), float(summary["piston_speed_m_s"]),
+                           float(summary["timestep_s"]), summary.get("piston_held_from_step"),
+                           summary.get("piston_reversed_from_step"))

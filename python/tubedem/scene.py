@@ -108,6 +108,7 @@ SCHEMA: tuple[Key, ...] = (
     Key("piston", "stroke_m", float, REQUIRED, "Piston travel during the piston stage (the most, with a target stress).", "m", lo=0, lo_open=True, hi=1e3),
     Key("piston", "target_stress_pa", float, 0.0, "Stop the piston stage once the piston stress exceeds this (0: run the whole stroke).", "Pa", lo=0, hi=1e12),
     Key("piston", "hold_frames", int, 0, "Once piston.target_stress_pa is reached, hold the piston still there and write this many frames more, one per frame interval, of the bed settling under it (0: no hold). Set output.fit_frames to it to fit the held frames.", lo=0, hi=100000),
+    Key("piston", "unload", bool, False, "Once piston.target_stress_pa is reached (and any hold is over), move the piston back at piston.speed_m_s, writing frames as before, until its force falls below 1% of the target: the unloading branch of the compaction law (tubedem law)."),
 
     Key("numerics", "dt_fraction_rayleigh", float, 0.15, "Time step as a fraction of the Rayleigh time of the smallest grain (above 0.35 refused unless numerics.allow_unsafe_timestep).", lo=0, hi=2.0, lo_open=True),
     Key("numerics", "allow_unsafe_timestep", bool, False, "Run even with a step above 0.35 Rayleigh times or fewer than 10 steps per Hertz collision."),
@@ -421,6 +422,17 @@ def _check_consistency(s: Scene) -> None:
     if s["piston.hold_frames"] > 0 and s["output.restart_every_frames"] > 0:
         raise SceneError(f"scene key piston.hold_frames = {s['piston.hold_frames']}: a held stage cannot be resumed "
                          "from restart files; allowed: hold_frames = 0, or output.restart_every_frames = 0")
+    if s["piston.unload"]:
+        if s["piston.target_stress_pa"] == 0:
+            raise SceneError("scene key piston.unload = true: unloads from the target load, but piston.target_stress_pa = 0; "
+                             "allowed: unload = false, or target_stress_pa > 0")
+        for key in ("output.friction_length_fit", "output.wave_tracking", "output.step_halving_replay"):
+            if s[key]:
+                raise SceneError(f"scene key piston.unload = true: {key} measures a stroke into the bed, not one "
+                                 f"back out of it; allowed: unload = false, or {key} = false")
+        if s["output.restart_every_frames"] > 0:
+            raise SceneError("scene key piston.unload = true: an unloading stage cannot be resumed from restart files; "
+                             "allowed: unload = false, or output.restart_every_frames = 0")
     if s["output.slice_width_m"] > 0.5 * s["bed.length_m"]:
         raise SceneError(f"scene key output.slice_width_m = {s['output.slice_width_m']:g}: must be at most half of bed.length_m")
     _check_packing_target(s)

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from tubedem.errors import UserInputError
-from tubedem.geometry import piston_face_z_m
+from tubedem.geometry import piston_face_of_run
 
 # the summary entries the report reads
 REPORT_KEYS = ("scene", "n_particles", "particle_diameter_m", "tube_diameter_m", "tube_over_particle_diameter",
@@ -75,8 +75,7 @@ def make_plots(run_dir: str | Path, summary: dict | None = None) -> list[Path]:
     nf, ns = len(steps), len(z)
     val = p[col].reshape(nf, ns)
     t = p["time_s"].reshape(nf, ns)[:, 0]
-    zp = piston_face_z_m(steps, summary["bed_length_m"], summary["piston_speed_m_s"], summary["timestep_s"],
-                         summary.get("piston_held_from_step"))
+    zp = piston_face_of_run(steps, summary)
     l_th = summary.get("friction_length_theory_m")
     out = []
 
@@ -263,8 +262,7 @@ def _bed_picture(run_dir: Path, summary: dict) -> list[Path]:
         frame = read_dump(files[-1])[-1]
     except (DumpError, OSError):
         return []
-    face = piston_face_z_m(frame.timestep, summary["bed_length_m"], summary["piston_speed_m_s"], summary["timestep_s"],
-                           summary.get("piston_held_from_step"))
+    face = piston_face_of_run(frame.timestep, summary)
     return [plot_bed_cut(frame, run_dir / "bed_cut.png", piston_z_m=float(face),
                          title=f"{summary['scene']}: the bed cut through its axis, last frame (step {frame.timestep})")]
 

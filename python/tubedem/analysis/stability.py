@@ -8,7 +8,13 @@
   dissipation independently would need every contact's damping and slip power at every step, so the
   dissipated energy D = W - dKE - dU is the closing term. The residual is then what no dissipation
   can explain: energy created, either as a drop of D (dissipation is cumulative) or as D < 0. With
-  no dissipative effect on (no damping, no friction), it is |D| itself.
+  no dissipative effect on (no damping, no friction), it is |D| itself. D also holds the energy of
+  the Mindlin tangential springs, which no frame records, and a bed unloaded by a piston backing out
+  (piston.unload) gives it back: there a drop of D is energy created only beyond what those springs
+  can hold. A spring carries at most mu F_n at stiffness k_t = 8 G* a, so it stores at most
+  (mu F_n)^2 / (2 k_t) = (5/24) mu^2 (E*/G*) of the Hertz energy (2/5) F_n delta of its contact; the
+  allowance is that share of U at the frame where D peaked. A loading bed gets none: there a drop
+  of D is suspect.
 * Momentum: the change of the bed's axial momentum against the impulse of piston, end plate and
   tube wall (and gravity), relative to the piston impulse.
 * Containment (count constant, no centre outside the tube, below the plate or above the piston,
@@ -100,7 +106,8 @@ class StabilitySetup:
     """The piston stage as the instruments see it, besides its frames and its log.
 
     The piston face starts at ``lid_z_m`` and moves toward -z at ``piston_speed_m_s`` (until
-    ``piston_held_from_step``, when the piston was held); the log
+    ``piston_held_from_step``, when the piston was held, and back from ``piston_reversed_from_step``,
+    when it was unloaded); the log
     prints a thermo line (with block averages over ``thermo_every`` steps of ``dt_s``) at every
     dumped frame. ``dissipative``: some effect that dissipates energy is on. ``n_initial``: the
     grain count every frame must have (default: that of the first frame).
@@ -117,6 +124,8 @@ class StabilitySetup:
     limits: Limits = Limits()
     n_initial: int | None = None
     piston_held_from_step: int | None = None    # the piston stands still from this step on
+    piston_reversed_from_step: int | None = None    # the piston backs out from this step on
+    friction_max: float = 0.0       # the largest friction coefficient of any contact (tangential springs)
 
 
 class Instruments(Results):
@@ -215,6 +224,7 @@ class InstrumentAnalysis(FrameAnalysis):
         self._e_star = st.material.e_star_pa
         self._ref: _Reference | None = None
         self._d_max = -math.inf
+        self._u_at_d_max = 0.0              # the elastic energy at the frame where D peaked
         self._drops: list[float] = []       # per row: how far D has fallen below its running maximum
         self.results.rows = []
         # s of Python: every per-frame instrument together, and the contact step's part of it
@@ -228,7 +238,8 @@ class InstrumentAnalysis(FrameAnalysis):
         st, rows = self.setup, self.results.rows
         t0 = time.perf_counter()
         t = step * st.dt_s
-        zp = float(piston_face_z_m(step, st.lid_z_m, st.piston_speed_m_s, st.dt_s, st.piston_held_from_step))
+        zp = float(piston_face_z_m(step, st.lid_z_m, st.piston_speed_m_s, st.dt_s, st.piston_held_from_step,
+                                     st.piston_reversed_from_step))
         x, y, z, r = frame["x"], frame["y"], frame["z"], frame["radius"]
         nonfinite = int(sum(int((~np.isfinite(a)).sum()) for a in frame.columns.values()))
         with np.errstate(invalid="ignore"):
@@ -260,8 +271,11 @@ class InstrumentAnalysis(FrameAnalysis):
         gravity_impulse = -float(np.nansum(mass)) * st.gravity_m_s2 * (t - ref["time_s"])
         row["impulse_n_s"] = self._impulse[step] - self._ref.impulse_n_s + gravity_impulse
         rows.append(row)
-        self._d_max = max(self._d_max, dissipated)
-        self._drops.append(self._d_max - dissipated)
+        if dissipated >= self._d_max:
+            self._d_max, self._u_at_d_max = dissipated, u_el
+        backing = st.piston_reversed_from_step is not None and step > st.piston_reversed_from_step
+        allowed = tangential_share(st.friction_max, st.material.poisson_ratio) * self._u_at_d_max if backing else 0.0
+        self._drops.append(max(self._d_max - dissipated - allowed, 0.0))
         self.results.cost_s["frame_instruments"] += time.perf_counter() - t0
 
     def _conclude(self):
@@ -286,6 +300,12 @@ class InstrumentAnalysis(FrameAnalysis):
                 if bad and name not in inst.violations:
                     inst.violations[name] = {"frame": row["frame"], "step": row["step"], "time_s": row["time_s"]}
         inst.stable = not inst.violations
+
+
+def tangential_share(mu: float, poisson_ratio: float) -> float:
+    """The most the Mindlin tangential springs can store, as a share of the contacts' Hertz energy:
+    (5/24) mu^2 E*/G*, with E*/G* = 2 (2 - nu)/(1 - nu) for grains of one material."""
+    return 5.0 / 24.0 * mu**2 * 2.0 * (2.0 - poisson_ratio) / (1.0 - poisson_ratio)
 
 
 def assess(frames, log: Log, setup: StabilitySetup) -> Instruments:

@@ -2,7 +2,8 @@
 
 ``tubedem law RUN_DIR... [--out compaction_law.json] [--plot FILE]`` reads finished runs of
 ``inputs/scenes/compaction_law.toml`` (one per packing seed) and writes the law that the theory
-commands take with ``--law FILE`` (``tubedem.study.law``).
+commands take with ``--law FILE`` (``tubedem.study.law``); runs with ``piston.unload = true`` add
+its unloading branch.
 """
 from __future__ import annotations
 
@@ -44,9 +45,15 @@ def run_law(args) -> int:
         q = np.linspace(0.0, p.max(), 200)
         ax.plot(q / 1e6, hill_kapila(q, hk["phi0"], hk["slope_per_pa"]), label="Hill & Kapila form")
         ax.plot(q / 1e6, jammed_exponential(q, ex["phi0"], ex["phi_max"], ex["p_c_pa"]), label="jammed exponential")
+        un = law.get("unloading") or {}
+        if "pressure_pa" in un:
+            ax.errorbar(np.asarray(un["pressure_pa"]) / 1e6, un["solid_fraction"], yerr=un["solid_fraction_spread"],
+                        fmt="s", ms=3, mfc="none", label="DEM, unloading")
         ax.set_xlabel("pressure (MPa)"); ax.set_ylabel("solid fraction"); ax.legend()
         fig.tight_layout(); fig.savefig(args.plot, dpi=120)
     json.dump({"law": str(path), "phi0": law["phi0"], "hill_kapila": law["hill_kapila"],
-               "jammed_exponential": law["jammed_exponential"]}, sys.stdout, indent=2)
+               "jammed_exponential": law["jammed_exponential"],
+               **({"unloading": {k: v for k, v in law["unloading"].items() if not isinstance(v, list)}}
+                  if "unloading" in law else {})}, sys.stdout, indent=2)
     print()
     return 0

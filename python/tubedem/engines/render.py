@@ -60,6 +60,8 @@ VAR_DOCS = {
     "max_chunks": "chunks of steps before giving up",
     "max_checks": "target-force checks, one per thermo_every steps, before giving up",
     "hold_steps": "steps the piston is held still once the target force is reached",
+    "unload_force": "N, the unloading ends once the piston force falls below it",
+    "unload_checks": "force checks of the unloading, one per thermo_every steps, before it ends anyway",
     "restart_every": "steps between restart files",
     "thermo_every": "steps between thermo lines",
     "skin": "m, neighbour-list skin",
@@ -229,12 +231,13 @@ def render_stage(scene: Scene, stage: str, values: dict, restart_file: str | Non
         modify = "sort id" if ext == "bin" else f'sort id format "{fmt}"'
         body += [f"dump frames all custom ${{dump_every}} ${{out_dir}}/dumps/dump.*.{ext} {' '.join(cols)}",
                  f"dump_modify frames {modify}", *_includes(on, ["vtk", "restart_files"]), ""]
-        if "hold_steps" in values:
+        if "hold_steps" in values and "unload_force" not in values:
             # held frames fall on the frame interval: the stop itself needs no frame of its own
             body += ["include inputs/inc.target", "include inputs/inc.hold"]
         elif "target_force" in values:
             # a stop between two frames writes its own frame (run 0 tallies the per-atom stress)
-            body += ["include inputs/inc.target",
+            body += ["include inputs/inc.target", *(["include inputs/inc.hold"] if "hold_steps" in values else []),
+                     *(["include inputs/inc.unload"] if "unload_force" in values else []),
                      'if "${off_frame} == 0" then "jump SELF piston_end"',
                      "undump frames",
                      f"dump last all custom 1 ${{out_dir}}/dumps/dump.*.{ext} {' '.join(cols)}",

@@ -150,6 +150,12 @@ def piston_values(scene: Scene, radius_min_m: float, radius_max_m: float, start_
         if s.piston.hold_frames > 0:
             values["hold_steps"] = every * s.piston.hold_frames
             steps += values["hold_steps"]
+        if s.piston.unload:
+            # back out at the loading speed until the block-averaged force is 1% of the target;
+            # at most as many blocks as the stroke in had
+            values["unload_force"] = 0.01 * values["target_force"]
+            values["unload_checks"] = values["max_checks"]
+            steps += values["unload_checks"] * thermo
     return values, steps, every
 
 

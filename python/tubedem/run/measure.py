@@ -192,7 +192,9 @@ class Measurements:
             dissipative=any(k in on for k in DISSIPATIVE_EFFECTS),
             limits=Limits(num.max_energy_residual, num.max_momentum_residual, num.max_overlap_over_radius,
                           num.max_contact_step),
-            n_initial=self.bed.n_particles, piston_held_from_step=self.piston.held_from_step)
+            n_initial=self.bed.n_particles, piston_held_from_step=self.piston.held_from_step,
+            piston_reversed_from_step=self.piston.reversed_from_step,
+            friction_max=max(s.friction.particle, s.friction.tube_wall, s.friction.end_plate, s.friction.piston))
 
     def _stability(self, inst: Instruments, setup: StabilitySetup) -> dict:
         """instruments.csv and the summary's stability entry."""
@@ -256,8 +258,8 @@ class Measurements:
         step, f_pist = thermo_rows(self.piston.log, "F_pist")
         step = step.astype(float)
         sigma_p = f_pist / self.section.area_m2
-        if self.piston.held_from_step is not None:     # the stroke: the rows before the hold
-            keep = step <= self.piston.held_from_step
+        if self.piston.stroke_end_step is not None:     # the stroke: the rows before a hold or unloading
+            keep = step <= self.piston.stroke_end_step
             step, sigma_p = step[keep], sigma_p[keep]
         travel = step * self.bed.dt_s * u_p
         length = self.bed.lid_z_m - travel
@@ -305,6 +307,7 @@ class Measurements:
             "piston_speed_m_s": piston.speed_m_s,
             "piston_stroke_m": piston.stroke_m,
             "piston_held_from_step": self.piston.held_from_step,
+            "piston_reversed_from_step": self.piston.reversed_from_step,
             "youngs_modulus_pa": m.youngs_modulus_pa,
             "poisson_ratio": m.poisson_ratio,
             "density_kg_m3": m.density_kg_m3,

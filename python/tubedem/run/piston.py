@@ -53,16 +53,21 @@ def piston(ctx: RunContext, bed: BedResult, start: Restart | None = None) -> Pis
     if start is not None:
         log = _continued(read_log(out / "logs" / "log.piston"), log, step)
         ctx.steps["piston"] = int(log.column("Step").max())
-    held = None
-    if "hold_steps" in values:
-        text = (out / "logs" / f"log.{name}").read_text(encoding="utf-8", errors="replace")
-        hit = _HELD_RE.search(text)
-        held = int(hit.group(1)) if hit else None
-    return PistonResult(log.without_empty_runs(), steps, values["thermo_every"], error, held)
+    held = reversed_ = None
+    if "hold_steps" in values or "unload_force" in values:
+        held, reversed_ = piston_events((out / "logs" / f"log.{name}").read_text(encoding="utf-8", errors="replace"))
+    return PistonResult(log.without_empty_runs(), steps, values["thermo_every"], error, held, reversed_)
 
 
-# printed by inputs/inc.hold
+# printed by inputs/inc.hold and inputs/inc.unload
 _HELD_RE = re.compile(r"^tubedem: piston held from step (\d+)", re.M)
+_REVERSED_RE = re.compile(r"^tubedem: piston reversed from step (\d+)", re.M)
+
+
+def piston_events(log_text: str) -> tuple[int | None, int | None]:
+    """The steps at which the piston was held and at which it began to back out, from the stage's log."""
+    held, reversed_ = _HELD_RE.search(log_text), _REVERSED_RE.search(log_text)
+    return (int(held.group(1)) if held else None), (int(reversed_.group(1)) if reversed_ else None)
 
 
 def _continued(before: Log, after: Log, step: int) -> Log:

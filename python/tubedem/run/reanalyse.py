@@ -17,7 +17,7 @@ from pathlib import Path
 from tubedem.errors import UserInputError
 from tubedem.io.logs import read_log
 from tubedem.run.measure import Measurements
-from tubedem.run.piston import _HELD_RE          # the line inc.hold prints when the piston stops
+from tubedem.run.piston import piston_events
 from tubedem.run.results import PistonResult
 from tubedem.run.rundir import RunDir
 
@@ -54,9 +54,7 @@ def reanalyse(run_dir: str | Path) -> dict:
     every = _THERMO_RE.search(script)
     if every is None:
         raise UserInputError(f"{path / 'inputs' / 'in.piston'}: no thermo_every variable (not a tubedem piston script)")
-    held = _HELD_RE.search(log_text)
     log = read_log(path / "logs" / "log.piston").without_empty_runs()
-    piston = PistonResult(log, int(steps.get("piston", 0)), int(every.group(1)), None,
-                          int(held.group(1)) if held else None)
+    piston = PistonResult(log, int(steps.get("piston", 0)), int(every.group(1)), None, *piston_events(log_text))
     wall = {**wall, **{k: v for k, v in (old.get("stage_wall_time_s") or {}).items() if k not in wall}}
     return Measurements(scene, path, bed, piston, wall, steps).analyse()

@@ -37,7 +37,13 @@ class PistonResult:
     thermo_every: int
     engine_error: str | None = None     # LIGGGHTS stopped early: the instruments assess what it wrote
     held_from_step: int | None = None   # the step the piston stopped at, when it was held (piston.hold_frames)
+    reversed_from_step: int | None = None   # the step it began to back out at, when unloaded (piston.unload)
+
+    @property
+    def stroke_end_step(self) -> int | None:
+        """The last step of the stroke into the bed (None: the piston never stopped)."""
+        return self.held_from_step if self.held_from_step is not None else self.reversed_from_step
 
     def face_z_m(self, steps, lid_z_m: float, speed_m_s: float, dt_s: float) -> np.ndarray:
         """The piston face at the given steps, m (:func:`tubedem.geometry.piston_face_z_m`)."""
-        return piston_face_z_m(steps, lid_z_m, speed_m_s, dt_s, self.held_from_step)
+        return piston_face_z_m(steps, lid_z_m, speed_m_s, dt_s, self.held_from_step, self.reversed_from_step)

@@ -21,7 +21,7 @@ import numpy as np
 from scipy.optimize import curve_fit
 
 from tubedem.errors import UserInputError
-from tubedem.geometry import piston_face_z_m
+from tubedem.geometry import piston_face_of_run
 from tubedem.io.atomic import write_text_atomic
 
 __all__ = ["run_points", "measure_law", "write_law", "read_law_table", "hill_kapila", "jammed_exponential"]
@@ -38,29 +38,44 @@ def jammed_exponential(p, phi0, phi_max, p_c):
 
 def run_points(run, exclude_d: float = 2.0) -> dict[str, np.ndarray]:
     """(pressure, solid fraction, axial stress) per frame of one run, over its interior slices,
-    along the loading branch (frames up to the largest pressure)."""
+    along the loading branch (frames up to the largest pressure, and up to the piston's reversal when
+    it was unloaded); for an unloaded run (``piston.unload``) also ``unloading``: the same of the
+    frames after the reversal, in the order written."""
     s, prof = run.summary, run.profiles
     for col in ("pressure_pa", "solid_fraction", "sigma_zz_pa"):
         if col not in prof.columns:
             raise UserInputError(f"run directory {run.path}: profiles.csv has no {col} column "
                                  f"(allowed: a run with output.stress_profiles = true)")
-    d, lid = s["particle_diameter_m"], s["bed_length_m"]
-    z_p = piston_face_z_m(prof.step, lid, s["piston_speed_m_s"], s["timestep_s"], s.get("piston_held_from_step"))
+    d = s["particle_diameter_m"]
+    z_p = piston_face_of_run(prof.step, s)
     z = prof.z_m
     rows = []
     for k in range(len(prof.step)):
         inner = (z > exclude_d * d) & (z < z_p[k] - exclude_d * d)
         if inner.sum() < 2:
             continue
-        rows.append((np.nanmean(prof.pressure_pa[k][inner]), np.nanmean(prof.solid_fraction[k][inner]),
+        rows.append((prof.step[k], np.nanmean(prof.pressure_pa[k][inner]), np.nanmean(prof.solid_fraction[k][inner]),
                      np.nanmean(prof.sigma_zz_pa[k][inner])))
-    if len(rows) < 4:
-        raise UserInputError(f"run directory {run.path}: fewer than 4 frames with interior slices; allowed: "
+    reversed_from = s.get("piston_reversed_from_step")
+    a = np.array(rows).reshape(-1, 4)
+    load = a if reversed_from is None else a[a[:, 0] <= reversed_from]
+    if len(load) < 4:
+        raise UserInputError(f"run directory {run.path}: fewer than 4 loading frames with interior slices; allowed: "
                              f"a longer bed or more output.frames")
-    a = np.array(rows)
-    peak = int(np.argmax(a[:, 0]))
-    a = a[: peak + 1]
-    return {"p_pa": a[:, 0], "phi": a[:, 1], "sigma_zz_pa": a[:, 2]}
+    load = load[: int(np.argmax(load[:, 1])) + 1]
+    out = {"p_pa": load[:, 1], "phi": load[:, 2], "sigma_zz_pa": load[:, 3]}
+    if reversed_from is not None:
+        back = a[a[:, 0] >= reversed_from]
+        if len(back) < 3:
+            raise UserInputError(f"run directory {run.path}: fewer than 3 unloading frames with interior slices; "
+                                 f"allowed: more output.frames")
+        out["unloading"] = {"p_pa": back[:, 1], "phi": back[:, 2], "sigma_zz_pa": back[:, 3]}
+    return out
+
+
+def _first_loaded(p) -> float:
+    xm = np.maximum.accumulate(p)
+    return float(xm[xm > 0][0]) if np.any(xm > 0) else math.inf
 
 
 def _on_grid(x, y, grid):
@@ -74,7 +89,8 @@ def measure_law(runs, *, points: int = 40, exclude_d: float = 2.0, density_kg_m3
     """The law of several runs (seeds): table, spread, both fits, S0 and the sound speed against p."""
     pts = [run_points(r, exclude_d) for r in runs]
     p_top = min(float(q["p_pa"].max()) for q in pts)
-    p_low = max(float(np.min(q["p_pa"][q["p_pa"] > 0])) if np.any(q["p_pa"] > 0) else math.inf for q in pts)
+    # the lowest pressure every run's loading branch (made monotone, as on the grid) has reached
+    p_low = max(_first_loaded(q["p_pa"]) for q in pts)
     if not p_top > p_low:
         raise UserInputError("compaction law: the runs share no loaded pressure range; allowed: runs of one scene")
     grid = np.geomspace(p_low, p_top, points)
@@ -96,7 +112,7 @@ def measure_law(runs, *, points: int = 40, exclude_d: float = 2.0, density_kg_m3
 
     with np.errstate(invalid="ignore", divide="ignore"):
         c = np.sqrt(np.gradient(sig_mean, phi_mean) / rho)
-    return {
+    law = {
         "runs": [str(r.path) for r in runs],
         "pressure_pa": grid.tolist(), "solid_fraction": phi_mean.tolist(), "solid_fraction_spread": phi_spread.tolist(),
         "axial_stress_pa": sig_mean.tolist(), "sound_speed_m_s": [float(v) if math.isfinite(v) else None for v in c],
@@ -107,6 +123,48 @@ def measure_law(runs, *, points: int = 40, exclude_d: float = 2.0, density_kg_m3
                                "S0_per_pa": float((ex_max - ex_phi0) / ex_pc / ex_phi0),
                                "residual_rms": rms(jammed_exponential, ex_phi0, ex_max, ex_pc)},
     }
+    if all("unloading" in q for q in pts):
+        law["unloading"] = unloading_branch([q["unloading"] for q in pts], [q["phi"][0] for q in pts], rho, points)
+        # the loading branch's stiffness at its top, for the ratio to the unloading one
+        with np.errstate(invalid="ignore", divide="ignore"):
+            k_load = float(np.gradient(sig_mean, phi_mean)[-1])
+        law["unloading"]["loading_top_stiffness_pa"] = k_load if math.isfinite(k_load) else None
+    return law
+
+
+def unloading_branch(backs: list[dict], phi0s: list[float], rho: float, points: int = 40) -> dict:
+    """The unloading branch of several runs: phi(p) on a common pressure grid, with its spread; the
+    solid fraction at the reversal and where the unloading ends, and the share of the compaction
+    that stays (1: Hill & Kapila's irreversible compaction, 0: elastic); the axial stiffness
+    d sigma_zz / d phi at the top of each branch and the sound speeds they give."""
+    p_top = min(float(b["p_pa"][0]) for b in backs)
+    p_low = max(float(b["p_pa"].min()) for b in backs)
+    top_phi = np.array([float(b["phi"][0]) for b in backs])
+    end_phi = np.array([float(b["phi"][-1]) for b in backs])
+    kept = (end_phi - np.asarray(phi0s)) / (top_phi - np.asarray(phi0s))
+
+    def sd(v):
+        return float(np.std(v, ddof=1)) if len(v) > 1 else 0.0
+
+    def top_slope(b):
+        # the first two frames after the reversal: the stiffness the bed unloads with
+        dphi = float(b["phi"][0] - b["phi"][1])
+        return float(b["sigma_zz_pa"][0] - b["sigma_zz_pa"][1]) / dphi if dphi > 0 else math.inf
+
+    slopes = np.array([top_slope(b) for b in backs])
+    out = {"reversal_solid_fraction": float(top_phi.mean()), "reversal_solid_fraction_spread": sd(top_phi),
+           "end_pressure_pa": float(np.mean([b["p_pa"][-1] for b in backs])),
+           "end_solid_fraction": float(end_phi.mean()), "end_solid_fraction_spread": sd(end_phi),
+           "compaction_kept": float(kept.mean()), "compaction_kept_spread": sd(kept),
+           "top_stiffness_pa": float(np.median(slopes)) if np.all(np.isfinite(slopes)) else None,
+           "top_sound_speed_m_s": (float(math.sqrt(np.median(slopes) / rho))
+                                   if np.all(np.isfinite(slopes)) and np.median(slopes) > 0 else None)}
+    if p_top > p_low > 0:
+        grid = np.geomspace(p_low, p_top, points)
+        phi = np.array([_on_grid(b["p_pa"][::-1], b["phi"][::-1], grid) for b in backs])
+        out.update({"pressure_pa": grid.tolist(), "solid_fraction": phi.mean(axis=0).tolist(),
+                    "solid_fraction_spread": (phi.std(axis=0, ddof=1) if len(backs) > 1 else 0 * grid).tolist()})
+    return out
 
 
 def write_law(law: dict, path: str | Path) -> Path:
