@@ -72,3 +72,19 @@ def test_bad_rectangle():
         RectangularSection(0.0, 0.01)
     with pytest.raises(ValueError):
         RectangularSection(0.01, 0.01).random_xy(3, np.random.default_rng(0), margin_m=0.006)
+
+
+def test_the_piston_face_goes_in_holds_and_backs_out():
+    from tubedem.geometry import piston_face_of_run, piston_face_z_m
+
+    lid, u, dt = 0.02, 0.5, 1e-6
+    steps = np.array([0, 1000, 2000, 3000, 5000])
+    # in for 2000 steps (1 mm), held to 3000, then out: at 5000 it is back 1 mm (2000 steps out)
+    z = piston_face_z_m(steps, lid, u, dt, held_from_step=2000, reversed_from_step=3000)
+    np.testing.assert_allclose(z, [0.02, 0.0195, 0.019, 0.019, 0.02])
+    # no hold: it turns at once
+    z = piston_face_z_m(steps, lid, u, dt, reversed_from_step=2000)
+    np.testing.assert_allclose(z, [0.02, 0.0195, 0.019, 0.0195, 0.0205])
+    s = {"bed_length_m": lid, "piston_speed_m_s": u, "timestep_s": dt, "piston_held_from_step": None,
+         "piston_reversed_from_step": 2000}
+    np.testing.assert_allclose(piston_face_of_run(steps, s), z)

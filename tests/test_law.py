@@ -76,3 +76,53 @@ def test_runs_without_stress_profiles_are_refused():
     run.profiles.columns = ("solid_fraction",)
     with pytest.raises(UserInputError, match="no pressure_pa column"):
         measure_law([run])
+
+
+def unloaded_run(seed, kept, frames_in=30, frames_out=12, p_top=5e6, slices=20, noise=0.002):
+    """A run loaded along the Hill & Kapila law, then unloaded linearly in phi from its top down to
+    a pressure of 1% of it, keeping ``kept`` of the compaction; the piston reverses at the top frame."""
+    rng = np.random.default_rng(seed)
+    law = lambda p: hill_kapila(p, PHI0, SLOPE)
+    p_in = np.linspace(0.0, p_top, frames_in)
+    p_out = np.linspace(p_top, 0.01 * p_top, frames_out + 1)[1:]
+    top = law(p_top)
+    phi_out = PHI0 + (top - PHI0) * (kept + (1 - kept) * p_out / p_top)
+    p = np.concatenate([p_in, p_out])[:, None] * np.ones((1, slices))
+    phi = np.concatenate([law(p_in), phi_out])[:, None] + noise * rng.standard_normal(p.shape)
+    lid, d, u, dt = 0.02, 0.001, 0.05, 1e-7
+    step = np.arange(frames_in + frames_out) * 100
+    z = np.linspace(0.0005, 0.0195 - u * dt * step[frames_in - 1], slices)
+    prof = SimpleNamespace(step=step, z_m=z, columns=("pressure_pa", "solid_fraction", "sigma_zz_pa"),
+                           pressure_pa=p, solid_fraction=phi, sigma_zz_pa=1.4 * p)
+    summary = {"particle_diameter_m": d, "bed_length_m": lid, "piston_speed_m_s": u, "timestep_s": dt,
+               "density_kg_m3": RHO, "piston_reversed_from_step": int(step[frames_in - 1])}
+    return SimpleNamespace(summary=summary, profiles=prof, path=Path("run")), (top - PHI0) * (1 - kept) / (0.99 * p_top)
+
+
+def test_the_unloading_branch_gives_back_the_kept_compaction_and_its_stiffness():
+    runs, slopes = zip(*(unloaded_run(s, kept=0.7) for s in range(5)))
+    out = measure_law(list(runs))
+    un = out["unloading"]
+    # the loading table is the loading branch alone: the unloading frames do not enter it
+    grid = np.asarray(out["pressure_pa"])
+    np.testing.assert_allclose(out["solid_fraction"], hill_kapila(grid, PHI0, SLOPE), atol=2e-3)
+    assert un["compaction_kept"] == pytest.approx(0.7, abs=0.05)
+    assert un["reversal_solid_fraction"] == pytest.approx(hill_kapila(5e6, PHI0, SLOPE), abs=2e-3)
+    # sigma_zz = 1.4 p, linear in phi on the way out: d sigma / d phi = 1.4 / slope, within the noise
+    # of two frames' means (0.002 / sqrt(20) over a step of 0.0017 in phi)
+    assert un["top_stiffness_pa"] == pytest.approx(1.4 / slopes[0], rel=0.6)
+    # stiffer on the way out than on the way in at the top (the loading law flattens there)
+    assert un["top_stiffness_pa"] > un["loading_top_stiffness_pa"]
+    p_un = np.asarray(un["pressure_pa"])
+    assert p_un[0] >= 0.01 * 5e6 and np.all(np.diff(p_un) > 0)
+    # the unloading branch lies on the dense side of the loading one at every shared pressure
+    phi_load = hill_kapila(p_un, PHI0, SLOPE)
+    assert np.all(np.asarray(un["solid_fraction"]) > phi_load - 3e-3)
+
+
+def test_runs_without_unloading_frames_have_no_unloading_branch():
+    run, _ = unloaded_run(0, kept=0.7, frames_out=1)
+    with pytest.raises(UserInputError, match="fewer than 3 unloading frames"):
+        measure_law([run])
+    out = measure_law([fake_run(lambda p: hill_kapila(p, PHI0, SLOPE), 0)])
+    assert "unloading" not in out

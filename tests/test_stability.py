@@ -169,3 +169,29 @@ def test_contact_step_fires_at_the_frame_it_exceeds_its_limit():
     assert inst.summary()["contact_step_max"] == pytest.approx(steps[3])
     quiet = _assess(frames, rows, dissipative=False, limits=Limits(overlap=1.0, contact_step=1.01 * steps[3]))
     assert "contact_step" not in quiet.violations
+
+
+def test_an_unloading_bed_may_give_back_what_its_tangential_springs_hold():
+    """A squeezed pair whose budget then gains energy X with no work done: in a loading bed that is
+    energy created; once the piston backs out (piston.unload) a gain up to the tangential springs'
+    most, (5/24) mu^2 E*/G* of the Hertz energy, is their stored energy coming back."""
+    from tubedem.analysis.stability import tangential_share
+
+    assert tangential_share(0.5, 0.25) == pytest.approx(5 / 24 * 0.25 * 2 * 1.75 / 0.75)
+    assert tangential_share(0.0, 0.25) == 0.0
+    delta = 1e-5
+    u_el = HERTZ_ENERGY * effective_modulus_pa(E, NU) * math.sqrt(R / 2) * delta**2.5
+    allowance = tangential_share(0.5, NU) * u_el
+
+    def budget(gain):
+        frames = [frame(10 * k, [0.0, 0.0], [0.0, 0.0], [0.003, 0.003 + 2 * R - delta]) for k in range(4)]
+        rows = [row(10 * k, w=0.05 if k in (1, 2) else 0.0) for k in range(4)]   # 5e-7 J of work a block
+        rows[3][2] = rows[3][6] = gain
+        return frames, rows
+
+    for gain, unloading, flagged in ((0.6 * allowance, False, True), (0.6 * allowance, True, False),
+                                     (1.5 * allowance, True, True)):
+        frames, rows = budget(gain)
+        kw = {"friction_max": 0.5, "piston_reversed_from_step": 15 if unloading else None}
+        inst = _assess(frames, rows, dissipative=True, **kw)
+        assert ("energy" in inst.violations) is flagged, (gain / allowance, unloading)
