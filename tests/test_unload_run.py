@@ -1,0 +1,83 @@
+"""A piston that backs out (piston.unload) on a small glass bed: the face is tracked through the
+reversal (no grain above it, the budgets close), the bed gives back the elastic energy it stored, and
+the compaction law gains its unloading branch. Bounds from 6 seeds (15485863 + 1000 k, 634 grains,
+pressed to 5 MPa and unloaded), mean +- 3 sd, as each assertion says."""
+from __future__ import annotations
+
+import csv
+import re
+
+import numpy as np
+import pytest
+
+from conftest import run_scene
+
+pytestmark = pytest.mark.liggghts
+
+UNLOAD_SCENE = '''
+[scene]
+name = "unload_test"
+seed = 15485863
+
+[material]
+youngs_modulus_pa = 63e9
+restitution = 0.5
+
+[packing]
+method = "relaxation"
+
+[friction]
+particle = 0.5
+tube_wall = 0.0
+
+[tube]
+diameter_m = 0.008
+
+[bed]
+particle_diameter_m = 0.001
+length_m = 0.012
+solid_fraction = 0.55
+
+[piston]
+speed_m_s = 0.5
+stroke_m = 0.0005
+target_stress_pa = 5.0e6
+unload = true
+
+[output]
+friction_length_fit = false
+wall_stress_profiles = false
+frames = 30
+'''
+
+
+def test_an_unloaded_bed_gives_back_its_elastic_energy(tmp_path):
+    import tubedem
+    from tubedem.study.law import measure_law
+
+    run = tubedem.open_run(run_scene(UNLOAD_SCENE, tmp_path, "unload"))
+    s = run.summary
+    assert s["stability"]["stable"], s["stability"]["violations"]      # no grain beyond the face on the way out
+    rev = s["piston_reversed_from_step"]
+    out = run.profiles.step > rev
+    assert out.sum() >= 5                                                # 8 or 9 on every seed
+    log = (run.path / "logs" / "log.piston").read_text()
+    end = float(re.search(r"^tubedem: piston unloaded at step \d+ with piston force (\S+) N", log, re.M).group(1))
+    assert end < 0.01 * 5.0e6 * np.pi * 0.004**2
+    assert run.piston_z_m[-1] > run.piston_z_m[~out][-1]                # the face has backed out
+
+    rows = list(csv.DictReader(open(run.path / "instruments.csv")))
+    step = np.array([int(r["step"]) for r in rows])
+    work = np.array([float(r["piston_work_j"]) for r in rows])
+    u_el = np.array([float(r["elastic_energy_j"]) for r in rows])
+    i = np.nonzero(step <= rev)[0][-1]
+    returned = (work[i] - work[-1]) / work[i]
+    # the bed pushes the piston back with the Hertz energy it held: 0.570 +- 0.072 of the work (0.465
+    # to 0.667), never more than it stored at the turn (0.66 to 0.78), and almost none is left
+    assert 0.35 < returned < u_el[i] / work[i]
+    assert u_el[-1] < 0.01 * u_el[i]
+
+    un = measure_law([run])["unloading"]
+    # a Hertz bed pressed from a dense start gives back its compaction: kept 0.036 +- 0.051 (-0.041 to 0.091)
+    assert abs(un["compaction_kept"]) < 0.19
+    assert un["end_solid_fraction"] < un["reversal_solid_fraction"]
