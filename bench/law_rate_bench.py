@@ -7,7 +7,7 @@ grains have time to rearrange before they carry load, and within a front's rise 
 the law the shock sees is stiffer. This bench measures the law of two beds of the beads of hugoniot_law.toml, the
 piston backing out once the bed carries 15 MPa: bench/scenes/law_rate.toml (20 mm long, whose
 interior starts at 0.563, already jammed) at 0.15 to 5 m/s and bench/scenes/law_rate_long.toml
-(100 mm, whose interior starts at the 0.553 of the Hugoniot's bed) at 0.15 to 1.5 m/s, --seeds
+(100 mm, whose interior starts at the 0.553 of the Hugoniot's bed) at 0.5 and 1.5 m/s, --seeds
 packing seeds each, and feeds every law, seed by seed, to the continuum
 shock at each point of the 300 mm bed's Hugoniot (bench/hugoniot_long.json). Axial strain rates:
 the law runs' u/L over their bed; the shocks' (up/Us)/t_rise from each long-bed run's
@@ -39,7 +39,8 @@ from tubedem.study.sweep import Sweep, plan  # noqa: E402
 
 BEDS = {  # name: (scene, bed length m, piston speeds m/s)
     "short": (ROOT / "bench" / "scenes" / "law_rate.toml", 0.020, (5.0, 1.5, 0.5, 0.15)),
-    "long": (ROOT / "bench" / "scenes" / "law_rate_long.toml", 0.100, (1.5, 0.5, 0.15)),
+    # 0.15 m/s on the long bed would take some 10 minutes a run here: the short bed spans the slow end
+    "long": (ROOT / "bench" / "scenes" / "law_rate_long.toml", 0.100, (1.5, 0.5)),
 }
 PRESSURES_PA = (1e5, 1e6, 5e6)
 
@@ -117,6 +118,7 @@ def measure_bed(bed, scene, length_m, u, out, args, points, wall):
     per_seed = [measure_law([r]) for r in runs]
     entry = {"bed": bed, "bed_length_m": length_m, "piston_speed_m_s": u, "strain_rate_per_s": u / length_m,
              "runs": len(runs), "left_out": left,
+             "piston_wall_s": mean_sd([r.summary["stage_wall_time_s"].get("piston") for r in runs]),
              "phi0": law["phi0"], "S0_per_pa": law["hill_kapila"]["S0_per_pa"],
              "phi_at_pa": {f"{p:g}": mean_sd([phi_at(q, p) for q in per_seed]) for p in PRESSURES_PA},
              "unloading": {k: mean_sd([q["unloading"][k] for q in per_seed if "unloading" in q]) for k in
@@ -181,14 +183,14 @@ def report(laws, rates, wall, seeds):
              "The continuum shock (Hill & Kapila 4.1) is solved on each seed's law at each point of the 300 mm bed's "
              "Hugoniot (bench/HUGONIOT_LONG.md), from its measured up and phi ahead.", "",
              "## The law", "",
-             "| bed | piston m/s | strain rate 1/s | runs | phi0 | phi at 0.1 MPa | phi at 1 MPa | phi at 5 MPa | S0 1/MPa (HK fit) | compaction kept after unloading | unloading / loading stiffness at the top | sweep wall s |",
+             "| bed | piston m/s | strain rate 1/s | runs | phi0 | phi at 0.1 MPa | phi at 1 MPa | phi at 5 MPa | S0 1/MPa (HK fit) | compaction kept after unloading | unloading / loading stiffness at the top | piston stage wall s |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for e in laws:
         ph = e["phi_at_pa"]
         lines.append(f"| {e['bed']} | {e['piston_speed_m_s']:g} | {e['strain_rate_per_s']:.1f} | {e['runs']} | {e['phi0']:.4f} | {fmt(ph['100000'], 4)} | "
                      f"{fmt(ph['1e+06'], 4)} | {fmt(ph['5e+06'], 4)} | {e['S0_per_pa'] * 1e6:.3g} | "
                      f"{fmt(e['unloading']['compaction_kept'], 3)} | {fmt(e['stiffness_ratio_unload_over_load'], 2)} | "
-                     f"{wall.get(e['bed'] + ' ' + format(e['piston_speed_m_s'], 'g'), float('nan')):.0f} |")
+                     f"{fmt(e['piston_wall_s'], 0)} |")
     left = [x for e in laws for x in e["left_out"]]
     if left:
         lines += ["", "Left out: " + "; ".join(f"{x['label']} ({x['status']}: {x['error']})" for x in left)]
