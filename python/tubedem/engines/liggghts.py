@@ -82,20 +82,35 @@ class StageResult:
         return self
 
 
+def openmpi_launcher() -> str:
+    """OpenMPI's mpirun, which the Debian liggghts is built with; a virtual environment's ``mpirun``
+    on PATH may be MPICH's (the lammps wheel's), which cannot launch it."""
+    return "/usr/bin/mpirun" if os.path.isfile("/usr/bin/mpirun") else "mpirun"
+
+
 @dataclass(frozen=True)
 class LaunchProfile:
-    """How a stage is launched: the executable, on ``processes`` MPI processes, under a pseudo-terminal."""
+    """How a stage is launched: the executable, on ``processes`` MPI processes, under a pseudo-terminal.
+    The defaults launch LIGGGHTS under OpenMPI; the LAMMPS profile (engines/lammps.py) sets the
+    wheel's ``lmp``, MPICH's launcher and the library path it needs."""
 
     processes: int = 1
     executable: str | None = field(default_factory=liggghts_executable)
+    engine: str = "LIGGGHTS"
+    mpi: str = "openmpi"                                  # or "mpich"
+    env: dict = field(default_factory=dict)               # added to the environment of the launch
+    launcher: str | None = None                           # the MPI launcher (default: the MPI's own)
 
     def command(self, args: list[str]) -> list[str]:
-        """The command line running LIGGGHTS with ``args``, under ``mpirun`` for several processes."""
-        cmd = [self.executable or "liggghts", *args]
+        """The command line running the engine with ``args``, under MPI for several processes."""
+        cmd = [self.executable or self.engine.lower(), *args]
         if self.processes > 1:
-            mpi = ["mpirun", "--oversubscribe", "-np", str(self.processes)]
-            if hasattr(os, "geteuid") and os.geteuid() == 0:
-                mpi.insert(1, "--allow-run-as-root")
+            if self.mpi == "mpich":
+                mpi = [self.launcher or "mpiexec", "-n", str(self.processes)]
+            else:
+                mpi = [self.launcher or openmpi_launcher(), "--oversubscribe", "-np", str(self.processes)]
+                if hasattr(os, "geteuid") and os.geteuid() == 0:
+                    mpi.insert(1, "--allow-run-as-root")
             cmd = mpi + cmd
         return cmd
 
@@ -105,8 +120,10 @@ class LaunchProfile:
         # LIGGGHTS block-buffers its screen output into a pipe or a -screen file and loses the
         # buffer (with the ERROR line) when MPI aborts; a pseudo-terminal makes it line-buffered.
         if self.executable is None:
-            raise EngineMissing("liggghts is not on PATH: run `make setup` (installs the Debian package liggghts)")
-        env = dict(os.environ, OMPI_MCA_btl_vader_single_copy_mechanism="none")
+            raise EngineMissing("liggghts is not on PATH: run `make setup` (installs the Debian package liggghts)"
+                                if self.engine == "LIGGGHTS" else
+                                "lmp (the lammps wheel) is not installed: run `make setup`")
+        env = dict(os.environ, OMPI_MCA_btl_vader_single_copy_mechanism="none", **self.env)
         master, slave = pty.openpty()
         try:
             proc = subprocess.Popen(cmd, cwd=cwd, stdin=subprocess.DEVNULL, stdout=slave, stderr=slave, env=env,
@@ -276,10 +293,10 @@ class Liggghts:
                 next((int(m.group(1)) for m in MPI_SIGNAL.finditer(text)), None)
             why = (f"killed by {signal_name(killed)}" if killed else errors[-1] if errors
                    else f"exit status {return_status} without an ERROR line (a crash); see {screen}")
-            error = f"LIGGGHTS stage {stage.name} failed: {why}"
+            error = f"{self.profile.engine} stage {stage.name} failed: {why}"
         elif log.errors:
             why = log.errors[-1]
-            error = f"LIGGGHTS stage {stage.name}: {why}"
+            error = f"{self.profile.engine} stage {stage.name}: {why}"
         unstable = bool(why) and not why.startswith(("killed", "exit status")) and bool(BLOW_UP.search(why))
         return StageResult(stage.name, log, wall_time_s, return_status, error, unstable)
 

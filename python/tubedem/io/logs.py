@@ -91,7 +91,8 @@ class ThermoStream:
             return None
         tokens = text.split()
         if tokens[0] == "Step":
-            self.header = tokens
+            # LAMMPS names a variable's column v_NAME, LIGGGHTS NAME: one name for both
+            self.header = [t[2:] if t.startswith("v_") else t for t in tokens]
             self.run_index += 1
             return None
         if self.header is None:

@@ -53,6 +53,18 @@ class RunContext:
             self.steps[name] = int(sum(result.log.n_steps))
         return result
 
+    def lammps(self, name: str, values: dict, total_steps: int, processes: int) -> StageResult:
+        """The piston stage on LAMMPS (engines/lammps.py), recorded as :meth:`liggghts` records a stage."""
+        from tubedem.engines.lammps import lammps_profile, render_piston
+
+        self.echo(f"[{name}] {total_steps} steps of LAMMPS on {processes} process(es)")
+        stage = Stage(name, f"in.{name}", total_steps=total_steps, script_text=render_piston(self.scene, values))
+        result = Liggghts(self.dir.path, lammps_profile(processes), progress=self.progress).calculate(stage)
+        if result.ok:
+            self.wall[name] = result.wall_time_s
+            self.steps[name] = int(sum(result.log.n_steps))
+        return result
+
     def check_frame(self, frame, stage: str, n: int) -> None:
         """A stage that lost grains or produced NaN cannot feed the next one: UnstableRun."""
         if frame.n_atoms != n or frame.has_nonfinite():

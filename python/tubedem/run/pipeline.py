@@ -1,7 +1,7 @@
 """One run of a scene: the sequence of its stages, each writing into the run directory.
 
 scene -> pour (LIGGGHTS) -> shrink (Python), or a Python generator -> perturb (LIGGGHTS) -> piston
-(LIGGGHTS) -> the measurements (per-slice profiles, the friction-length fit, the instruments) ->
+(LIGGGHTS, or LAMMPS with numerics.engine = 'lammps') -> the measurements (per-slice profiles, the friction-length fit, the instruments) ->
 summary.json and plots. The stages hand on a :class:`~tubedem.packing.bed.Bed`, then the typed
 results :class:`~tubedem.run.results.BedResult` and :class:`~tubedem.run.results.PistonResult`;
 the output location is claimed first (location.py: refused, locked, built in place or beside a
@@ -14,7 +14,8 @@ import sys
 
 from pathlib import Path
 
-from tubedem.errors import RunDirError, UnstableRun
+from tubedem.engines.lammps import check_scene, lammps_executable
+from tubedem.errors import EngineMissing, RunDirError, UnstableRun
 from tubedem.io.logs import read_log
 from tubedem.run.context import RunContext, processes_for
 from tubedem.run.location import claimed
@@ -43,6 +44,11 @@ class Run:
 
     def execute(self, packing_only: bool = False) -> dict:
         """Every stage; with ``packing_only`` the bed alone (packing/, ``tubedem pack``)."""
+        if self.scene.numerics.engine == "lammps" and not packing_only:
+            check_scene(self.scene)                 # a scene LAMMPS cannot render is refused before anything runs
+            if lammps_executable() is None:
+                raise EngineMissing("numerics.engine = 'lammps': lmp (the lammps wheel) is not installed; "
+                                    "run `make setup`")
         with claimed(self.out, overwrite=self.overwrite) as held:
             self.dir = self.ctx.dir = RunDir(held.build)
             self.location = held.build

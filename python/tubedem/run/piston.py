@@ -14,6 +14,7 @@ from __future__ import annotations
 import re
 
 from tubedem.engines.effects import active_effects
+from tubedem.engines.lammps import lammps_values
 from tubedem.engines.render import write_frame_columns
 from tubedem.engines.stages import piston_values
 from tubedem.engines.stl import write_piston
@@ -32,14 +33,19 @@ def piston(ctx: RunContext, bed: BedResult, start: Restart | None = None) -> Pis
     step = 0 if start is None else start.step
     stl = f"inputs/{name}.stl"
     values, steps, _ = piston_values(s, float(bed.radius_m.min()), float(bed.radius_m.max()), step, stl)
-    # the mesh is not in a restart file: the face where it was at the start step
-    write_piston(out / stl, bed.lid_z_m - s.piston.speed_m_s * step * bed.dt_s, s.section.half_extent_m)
     write_frame_columns(s, out / "dumps")
     if "vtk" in on:
         (out / "vtk").mkdir(exist_ok=True)
     if "restart_files" in on:
         (out / "restart").mkdir(exist_ok=True)
-    result = ctx.liggghts(name, values, steps - step, bed.processes, None if start is None else start.file)
+    if s.numerics.engine == "lammps":
+        (out / "dumps").mkdir(exist_ok=True)
+        values = lammps_values(values, s, float(bed.radius_m.min()), bed.lid_z_m)
+        result = ctx.lammps(name, values, steps - step, bed.processes)
+    else:
+        # the mesh is not in a restart file: the face where it was at the start step
+        write_piston(out / stl, bed.lid_z_m - s.piston.speed_m_s * step * bed.dt_s, s.section.half_extent_m)
+        result = ctx.liggghts(name, values, steps - step, bed.processes, None if start is None else start.file)
     error = None
     if not result.ok:
         if start is not None and "read_restart" in result.error:        # LIGGGHTS could not read it

@@ -1,0 +1,224 @@
+"""The piston stage rendered for LAMMPS (the ``lammps`` wheel, GRANULAR package): the cross-check engine.
+
+The same scene, the same packing.data, the same variables and the same run-directory format as
+the LIGGGHTS stage (render.py), so that every analysis reads either engine's run unchanged. The
+contact law is mapped so that both integrate the same physics (docs/theory.md, section 2.7):
+``pair_style granular`` with ``hertz/material E e nu`` (E* = E / (2 (1 - nu^2)) between grains and
+against a wall of the same material, as LIGGGHTS' ``model hertz``), ``damping
+coeff_restitution`` (LIGGGHTS' restitution damping; tests/test_contact_law.py), and for friction
+``tangential mindlin NULL x_t mu`` with k_t = 8 G* a and a tangential damping x_t = sqrt(S_t/S_n)
+= sqrt(2 (1 - nu)/(2 - nu)) times the normal one, as LIGGGHTS' ``tangential history``; with the
+friction effect off, no tangential force, as LIGGGHTS' ``tangential no_history`` at mu = 0. The
+tube and the end plate are ``fix wall/gran`` primitives, the piston a ``fix wall/gran/region`` on
+a plane region moved by a displacement variable (LAMMPS takes the wall's velocity from it); each
+wall fix keeps per-atom contact forces (``contacts``: columns 2-4), which give the stored wall
+forces of the dumps and the thermo totals under LIGGGHTS' names. The Coulomb cap differs: LAMMPS'
+mindlin caps the spring plus damping force, LIGGGHTS' history the spring force alone.
+
+Only the effects this renderer knows are rendered; a scene that asks for another is refused
+before anything runs (:func:`check_scene`), so "only the effects a scene calls for" holds here too.
+"""
+from __future__ import annotations
+
+import math
+import os
+import shutil
+import sys
+from pathlib import Path
+
+from tubedem.engines.effects import BY_NAME, active_effects
+from tubedem.engines.liggghts import LaunchProfile
+from tubedem.engines.render import VAR_DOCS, _safe_comment, _script_value, dump_columns, frame_suffix
+from tubedem.errors import SceneError
+from tubedem.scene import Scene
+from tubedem.timestep import rayleigh_time_s
+
+__all__ = ["RENDERED_EFFECTS", "check_scene", "render_piston", "lammps_values", "lammps_executable", "lammps_env",
+           "lammps_profile", "tangential_damping_ratio"]
+
+# what the LAMMPS stage renders; any other effect of a scene's piston stage is refused
+RENDERED_EFFECTS = ("gravity", "grain_friction", "tube_wall_friction", "piston_friction", "end_plate_friction",
+                    "damping", "per_atom_stress", "wall_forces", "velocities", "stability_instruments")
+
+LAMMPS_VAR_DOCS = {**VAR_DOCS,
+                   "lid_z": "m, the piston face at step 0 (the top of the bed)",
+                   "radius_min": "m, the smallest grain radius (for the time-step estimates)",
+                   "density": "kg/m^3, grain density",
+                   "tangential_damping": "LAMMPS mindlin x_gamma_t: tangential over normal damping, as LIGGGHTS'",
+                   "rayleigh_time": "s, Rayleigh time of the smallest grain"}
+
+
+def lammps_executable() -> str | None:
+    """The wheel's ``lmp`` beside this Python (``TUBEDEM_LAMMPS`` overrides)."""
+    exe = os.environ.get("TUBEDEM_LAMMPS") or str(Path(sys.prefix) / "bin" / "lmp")
+    return exe if os.path.isfile(exe) and os.access(exe, os.X_OK) else shutil.which("lmp")
+
+
+def lammps_env() -> dict[str, str]:
+    """The wheel links MPICH from the ``mpich`` wheel: its library folder on LD_LIBRARY_PATH."""
+    lib = str(Path(sys.prefix) / "lib")
+    old = os.environ.get("LD_LIBRARY_PATH", "")
+    return {"LD_LIBRARY_PATH": f"{lib}:{old}" if old else lib}
+
+
+def mpich_launcher() -> str:
+    """MPICH's mpiexec from the ``mpich`` wheel (not OpenMPI's mpirun, which runs LIGGGHTS)."""
+    exe = Path(sys.prefix) / "bin" / "mpiexec"
+    return str(exe) if exe.is_file() else "mpiexec"
+
+
+def lammps_profile(processes: int) -> LaunchProfile:
+    """How the LAMMPS stage is launched: the wheel's lmp, under MPICH's mpiexec for several processes."""
+    return LaunchProfile(processes, executable=lammps_executable(), engine="LAMMPS", mpi="mpich", env=lammps_env(),
+                         launcher=mpich_launcher())
+
+
+def tangential_damping_ratio(poisson_ratio: float) -> float:
+    """LIGGGHTS' tangential over normal damping for one material: sqrt(S_t/S_n) = sqrt(8 G*/(2 E*))
+    = sqrt(2 (1 - nu)/(2 - nu)) (E*/G* = 2 (2 - nu)/(1 - nu))."""
+    return math.sqrt(2.0 * (1.0 - poisson_ratio) / (2.0 - poisson_ratio))
+
+
+def check_scene(scene: Scene) -> None:
+    """Refuse, in one line naming the key, a scene the LAMMPS stage cannot render."""
+    if scene.section.kind != "circle":
+        raise SceneError(f"scene key tube.section = {scene.tube.section!r}: numerics.engine = 'lammps' renders a "
+                         f"circular tube only; allowed: section = 'circle', or engine = 'liggghts'")
+    on = active_effects(scene, "piston")
+    other = [k for k in on if k not in RENDERED_EFFECTS]
+    if other:
+        keys = "; ".join(f"{k} ({on[k]})" for k in other)
+        raise SceneError(f"scene key numerics.engine = 'lammps': the LAMMPS stage does not render {keys}; "
+                         f"allowed: engine = 'liggghts', or a scene without them")
+    for key in ("piston.hold_frames", "piston.unload"):
+        if scene[key]:
+            raise SceneError(f"scene key {key}: the LAMMPS stage moves its piston at one speed to its target; "
+                             f"allowed: {key} off, or numerics.engine = 'liggghts'")
+    if scene.output.dump_format != "text":
+        raise SceneError("scene key output.dump_format = 'binary': the LAMMPS stage writes text frames; "
+                         "allowed: 'text', or numerics.engine = 'liggghts'")
+
+
+def _contact(on: dict, friction_effect: str, mu: str) -> str:
+    """The granular model of one contact family, in pair_coeff / fix wall/gran syntax."""
+    tangential = (f"tangential mindlin NULL ${{tangential_damping}} ${{{mu}}}" if friction_effect in on
+                  else "tangential linear_nohistory 0.0 0.0")
+    rest = "${restitution}" if "damping" in on else "1.0"        # e = 1: no damping
+    return f"hertz/material ${{youngs_modulus}} {rest} ${{poisson}} {tangential} damping coeff_restitution"
+
+
+def lammps_values(values: dict, scene: Scene, radius_min_m: float, lid_z_m: float) -> dict:
+    """The LIGGGHTS piston stage's variables, less its mesh, plus what LAMMPS needs."""
+    m = scene.material
+    out = {k: v for k, v in values.items() if k != "piston_stl"}
+    out.update({"lid_z": lid_z_m, "radius_min": radius_min_m, "density": m.density_kg_m3,
+                "tangential_damping": tangential_damping_ratio(m.poisson_ratio),
+                "rayleigh_time": rayleigh_time_s(radius_min_m, m.density_kg_m3, m.youngs_modulus_pa, m.poisson_ratio)})
+    return out
+
+
+def render_piston(scene: Scene, values: dict) -> str:
+    """The complete LAMMPS input script of the piston stage; ``values`` gives every variable's default."""
+    check_scene(scene)
+    on = active_effects(scene, "piston")
+    head = [f"# tubedem stage piston of scene '{_safe_comment(scene.scene.name)}', for LAMMPS: a planar piston pushes "
+            "the bed at constant speed against a fixed end plate (Hill & Kapila, section 4.2).",
+            "# Rendered by tubedem (python/tubedem/engines/lammps.py, effects from python/tubedem/engines/effects.py).",
+            "# Effects on: " + _safe_comment(", ".join(f"{k} ({v})" for k, v in on.items()) or "none"),
+            "# Runnable by hand from a run directory, with the lammps wheel's lmp and MPICH's libraries:",
+            "#   LD_LIBRARY_PATH=<venv>/lib <venv>/bin/lmp -in inputs/in.piston -var NAME VALUE ...   (SI units throughout)",
+            ""]
+    width = max(len(k) for k in values)
+    for k, v in values.items():
+        head.append(f"variable {k:<{width}} index {_script_value(k, v):<24} # {LAMMPS_VAR_DOCS[k]}")
+    keep = ["contacts"]
+    body = ["", "units         si", "atom_style    sphere", "atom_modify   map array", "boundary      f f f",
+            "newton        off", "comm_modify   vel yes", "read_data     ${data}",
+            "neighbor      ${skin} bin", "neigh_modify  delay 0", "",
+            "pair_style granular",
+            f"pair_coeff * * {_contact(on, 'grain_friction', 'mu_particle')}",
+            "timestep ${dt}", "",
+            f"fix tube all wall/gran granular {_contact(on, 'tube_wall_friction', 'mu_wall')} zcylinder ${{tube_radius}} {' '.join(keep)}",
+            f"fix bottom all wall/gran granular {_contact(on, 'end_plate_friction', 'mu_plate')} zplane 0.0 NULL {' '.join(keep)}",
+            "# the piston: a plane region whose normal points into the bed, moved by its displacement (LAMMPS",
+            "# takes the wall velocity of fix wall/gran/region from it); piston_vz is the velocity, m/s",
+            "variable piston_vz equal -${piston_speed}",
+            "variable piston_dz equal v_piston_vz*step*dt",
+            "region piston plane 0.0 0.0 ${lid_z} 0.0 0.0 -1.0 side in move NULL NULL v_piston_dz units box",
+            f"fix pistonwall all wall/gran/region granular {_contact(on, 'piston_friction', 'mu_piston')} region piston contacts",
+            "# the force on the piston along +z (N): minus the sum of its contact forces on the grains",
+            "variable fz_piston atom f_pistonwall[4]",
+            "compute piston_fz all reduce sum v_fz_piston",
+            "variable F_pist equal -c_piston_fz"]
+    if "gravity" in on:
+        body.append(f"fix gravity all gravity {scene.pour.gravity_m_s2!r} vector 0.0 0.0 -1.0")
+    body += ["fix integr all nve/sphere", ""]
+    if "per_atom_stress" in on:
+        body += ["# per-atom stress times volume (Pa m^3, negative in compression), kinetic and pair parts: the",
+                 "# wall contacts left out, as LIGGGHTS' compute stress/atom leaves them",
+                 "compute stress all stress/atom NULL ke pair"]
+    if "wall_forces" in on:
+        body += ["# wall force totals on the grains along z (N), from the walls' per-atom contact forces",
+                 "compute end_force  all reduce sum f_bottom[4]",
+                 "compute tube_force all reduce sum f_tube[4]",
+                 "variable F_end  equal c_end_force",
+                 "variable F_tube equal c_tube_force"]
+    thermo = ["step", "atoms", "ke", "v_F_pist"]
+    if "wall_forces" in on:
+        thermo += ["v_F_end", "v_F_tube"]
+    if "stability_instruments" in on:
+        body += ["# energy and momentum budgets every step, as inputs/inc.budget, and LIGGGHTS' two time-step",
+                 "# checks: dt over the Rayleigh time of the smallest grain, and over the Hertz time of a",
+                 "# collision at the largest relative speed (twice the fastest grain, plus the piston's)",
+                 "compute ke_t all ke", "compute ke_r all erotate/sphere",
+                 "variable pz atom mass*vz", "compute p_z all reduce sum v_pz",
+                 "variable E_kin equal c_ke_t", "variable E_rot equal c_ke_r", "variable P_z equal c_p_z",
+                 "variable pw equal -v_F_pist*v_piston_vz",
+                 "fix budget all ave/time 1 ${thermo_every} ${thermo_every} v_pw v_F_pist v_F_end v_F_tube",
+                 "variable W_blk  equal f_budget[1]", "variable Fp_blk equal f_budget[2]",
+                 "variable Fe_blk equal f_budget[3]", "variable Ft_blk equal f_budget[4]",
+                 "variable speed atom sqrt(vx*vx+vy*vy+vz*vz)", "compute vmax all reduce max v_speed",
+                 "variable dt_R equal dt/${rayleigh_time}",
+                 "variable m_eff equal 0.5*${density}*4.0/3.0*PI*${radius_min}^3",
+                 "variable y_eff equal ${youngs_modulus}/(2.0*(1.0-${poisson}^2))",
+                 "variable v_rel equal 2.0*c_vmax+${piston_speed}",
+                 "variable dt_H equal dt/(2.87*(v_m_eff^2/(0.5*${radius_min}*v_y_eff^2*v_v_rel))^0.2)"]
+        thermo += [f"v_{t}" for t in BY_NAME["stability_instruments"].thermo]
+    lost = "ignore" if "stability_instruments" in on else "error"
+    body += [f"thermo_style custom {' '.join(thermo)}", "thermo ${thermo_every}",
+             f"thermo_modify lost {lost} norm no format float %.15g", ""]
+    cols = dump_columns(on, scene.section.kind)
+    ext = frame_suffix(scene)
+    # LIGGGHTS' column names: the tube's stored force is f_force_tube[1..3], LAMMPS' contacts[2..4]
+    lmp_cols = [{"f_force_tube[1]": "f_tube[2]", "f_force_tube[2]": "f_tube[3]",
+                 "f_force_tube[3]": "f_tube[4]"}.get(c, c) for c in cols]
+    rename = " ".join(f"colname {a} {b}" for a, b in zip(lmp_cols, cols) if a != b)
+    def dump(name, every):
+        return (f"dump {name} all custom {every} ${{out_dir}}/dumps/dump.*.{ext} {' '.join(lmp_cols)}",
+                f"dump_modify {name} sort id format float %.17g {rename}".rstrip())
+
+    body += [*dump("frames", "${dump_every}"), ""]
+    if "target_force" in values:
+        body += ["# stopped at a target load, as inputs/inc.target: blocks of thermo_every steps, at most",
+                 "# max_checks, until the block-averaged piston force exceeds target_force (N)",
+                 "fix pistonavg all ave/time 1 ${thermo_every} ${thermo_every} v_F_pist",
+                 "variable F_avg equal f_pistonavg",
+                 "run 0 post no",
+                 "label piston_run",
+                 "variable chunk loop ${max_checks}",
+                 "  run ${thermo_every} pre no post no",
+                 '  if "${F_avg} > ${target_force}" then "jump SELF piston_done"',
+                 "  next chunk",
+                 "  jump SELF piston_run",
+                 "label piston_done",
+                 "variable final_step equal step",
+                 "variable off_frame equal step%${dump_every}",
+                 'print "tubedem: piston stage ends at step ${final_step} with piston force ${F_avg} N (block average)"',
+                 'if "${off_frame} == 0" then "jump SELF piston_end"',
+                 "undump frames",
+                 *dump("last", "1"),
+                 "run 0 post no",
+                 "label piston_end"]
+    else:
+        body.append("run ${steps}")
+    return "\n".join(head + body) + "\n"
