@@ -31,21 +31,28 @@ def _default_out(scene) -> str:
     return f"results/{scene.scene.name}"          # scene.name is a validated slug
 
 
-def _with_processes(scene, n: int | None):
-    """``scene`` with numerics.processes = ``n`` (from --np), its text rewritten so that the run
-    directory's inputs/scene.toml runs the same way again; unchanged when ``n`` is None."""
-    if n is None:
+def _with_processes(scene, n: int | None, engine: str | None = None):
+    """``scene`` with numerics.processes = ``n`` (from --np) and numerics.engine = ``engine`` (from
+    --engine), its text rewritten so that the run directory's inputs/scene.toml runs the same way
+    again; unchanged when both are None."""
+    if n is None and engine is None:
         return scene
     import tomllib
 
     from tubedem.scene import from_dict
     from tubedem.study.points import toml_text
 
-    if not 1 <= n <= 256:
+    if n is not None and not 1 <= n <= 256:
         raise UserInputError(f"--np {n}: allowed: 1 to 256 MPI processes")
     data = tomllib.loads(scene.text)
-    data.setdefault("numerics", {})["processes"] = n
-    text = f"# {scene.source} with numerics.processes = {n} (tubedem --np)\n" + toml_text(data)
+    said = []
+    if n is not None:
+        data.setdefault("numerics", {})["processes"] = n
+        said.append(f"numerics.processes = {n} (tubedem --np)")
+    if engine is not None:
+        data.setdefault("numerics", {})["engine"] = engine
+        said.append(f"numerics.engine = '{engine}' (tubedem --engine)")
+    text = f"# {scene.source} with {', '.join(said)}\n" + toml_text(data)
     return from_dict(tomllib.loads(text), source=scene.source, text=text)
 
 
@@ -60,7 +67,7 @@ def _cmd_run(args) -> int:
     if args.resume and args.overwrite:
         raise UserInputError("run: --resume and --overwrite: allowed: one of them")
     with signals_stop_the_run():
-        scene = _with_processes(load(args.scene), args.np)
+        scene = _with_processes(load(args.scene), args.np, args.engine)
         out = args.out or _default_out(scene)
         run = Run(scene, out, progress=None if not args.no_progress else False, echo=_echo(args.quiet),
                   overwrite=args.overwrite)
@@ -163,6 +170,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="continue a killed piston stage in --out from its newest restart file")
     r.add_argument("--overwrite", action="store_true", help=OVERWRITE_HELP)
     r.add_argument("--np", type=int, metavar="N", help=NP_HELP)
+    r.add_argument("--engine", choices=("liggghts", "lammps"),
+                   help="engine of the piston stage (sets numerics.engine): lammps is the cross-check engine")
     r.set_defaults(func=_cmd_run)
     k = sub.add_parser("pack", help="build only the packing of a scene (packing/ of the run directory)")
     k.add_argument("scene")

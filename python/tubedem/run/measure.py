@@ -291,6 +291,8 @@ class Measurements:
                             m.poisson_ratio, max(piston.speed_m_s, s.perturb.speed_m_s))
         return {
             "tubedem_version": __version__,
+            "piston_engine": s.numerics.engine,
+            "piston_engine_version": log.version,
             "scene": s.scene.name,
             "scene_file": s.source,
             **self.bed.stats,
