@@ -88,3 +88,58 @@ def test_a_head_on_collision_rebounds_alike_on_both_engines(tmp_path):
     v = {e: run(e, two_spheres(e, 1.0e-5, 0.1, 200000), tmp_path)[1] for e in ("liggghts", "lammps")}
     assert v["lammps"] == pytest.approx(v["liggghts"], rel=1e-9)
     assert v["liggghts"] / 0.1 == pytest.approx(E_REST, rel=1e-3)
+
+
+def sheared_pair(engine: str, overlap_m: float, shear_speed_m_s: float, steps: int) -> str:
+    """Two spheres pressed ``overlap_m`` together along z, the upper one carried sideways along x at
+    ``shear_speed_m_s`` (fix move, the lower one still), no damping (e = 1), mu = 0.5; prints the x
+    and z force on the upper one after ``steps`` steps of 1 ns."""
+    text = two_spheres(engine, -overlap_m / 2, 0.0, 0)
+    text = text.replace(f"coefficientRestitution peratomtypepair 1 {E_REST!r}", "coefficientRestitution peratomtypepair 1 1.0")
+    text = text.replace(f"hertz/material {E_PA!r} {E_REST!r}", f"hertz/material {E_PA!r} 1.0")
+    head = text.split("fix integr all nve/sphere")[0]
+    return head + "\n".join([
+        "group top id 2", f"fix carry top move linear {shear_speed_m_s!r} 0.0 0.0",
+        "variable f2 equal fx[2]", "variable g2 equal fz[2]", "variable x2 equal x[2]",
+        "thermo_style custom step v_f2 v_g2", "thermo_modify format float %.15g", f"run {steps}",
+        'print "RESULT ${f2} ${g2} ${x2}"']) + "\n"
+
+
+@pytest.mark.skipif(shutil.which("liggghts") is None, reason="liggghts is not on PATH")
+@pytest.mark.parametrize("engine", ["liggghts", "lammps"])
+def test_a_sheared_contact_gives_the_mindlin_spring(engine, tmp_path):
+    """LIGGGHTS' `tangential history` and LAMMPS' `tangential mindlin NULL` are the same Mindlin spring
+    k_t = 8 G* a, a = sqrt(R* delta), G* = G / (2 (2 - nu)): carried sideways by x below sliding, the
+    upper sphere feels -k_t x plus the sideways part of the Hertz force, to 0.1%; past the Coulomb
+    limit, mu F_n on both."""
+    overlap = 2.0e-6
+    e_star, r_star = E_PA / (2 * (1 - NU**2)), D_M / 4
+    g_star = E_PA / (2 * (1 + NU)) / (2 * (2 - NU))
+    for steps, sliding in ((200, False), (2000, True)):      # x = 0.2 um, then 2 um (the limit: 0.77 um)
+        script = sheared_pair(engine, overlap, 1.0, steps)
+        path = tmp_path / f"in.{engine}"
+        path.write_text(script)
+        f = _result(engine, path, tmp_path)
+        x = f[2]
+        dz = D_M - overlap
+        dist = math.hypot(dz, x)
+        delta = D_M - dist
+        a = math.sqrt(r_star * delta)
+        fn = 4.0 / 3.0 * e_star * a * delta
+        ft = min(8.0 * g_star * a * x * dz / dist, MU * fn)     # the spring along the tangent, capped
+        fx = fn * x / dist - ft * dz / dist
+        assert f[0] == pytest.approx(fx, rel=1e-3), (engine, sliding)
+
+
+def _result(engine: str, path: Path, tmp_path: Path) -> tuple[float, float, float]:
+    if engine == "liggghts":
+        cmd, env = ["liggghts", "-in", str(path)], None
+    else:
+        if not LMP.is_file():
+            pytest.skip("the lammps wheel is not installed (make setup installs it)")
+        cmd = [str(LMP), "-in", str(path), "-log", "none"]
+        env = {**os.environ, "LD_LIBRARY_PATH": f"{Path(sys.prefix) / 'lib'}:{os.environ.get('LD_LIBRARY_PATH', '')}"}
+    out = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=120, env=env).stdout
+    hit = re.findall(r"^RESULT (\S+) (\S+) (\S+)", out, re.M)
+    assert hit, out[-2000:]
+    return tuple(float(v) for v in hit[-1])
