@@ -89,9 +89,9 @@ def main() -> int:
     args = ap.parse_args()
     bed = BEDS[args.bed]
     out = Path(args.out) if args.out else ROOT / "results" / ("hugoniot" + bed.suffix)
-    t0 = time.perf_counter()
     done = Sweep(bed.points(args.seeds), out).run(jobs=args.jobs, echo=lambda m: print(m, file=sys.stderr))
-    wall = time.perf_counter() - t0
+    # the runs' own wall time (a sweep that reuses finished runs takes none)
+    wall = sum(sum(v for v in (p.summary.get("stage_wall_time_s") or {}).values() if v) for p in done if p.summary)
     failed = [p for p in done if p.status not in ("done", "skipped")]
     # the bed's own compaction law from slow runs of the same beads (bench/scenes/hugoniot_law.toml)
     law_dir = ROOT / "results" / "hugoniot_law" if args.out is None else out.parent / "hugoniot_law"
@@ -116,12 +116,12 @@ def main() -> int:
             Sweep(bed.points(2, speeds=(20.0,)), d).run(jobs=jobs)
             timing[jobs] = time.perf_counter() - t1
             shutil.rmtree(d, ignore_errors=True)
-    (ROOT / "bench" / f"hugoniot{bed.suffix}.json").write_text(json.dumps({**h, "sweep_wall_s": wall, "failed": [
+    (ROOT / "bench" / f"hugoniot{bed.suffix}.json").write_text(json.dumps({**h, "runs_wall_s": wall, "failed": [
         {"label": p.label, "status": p.status, "error": p.error} for p in failed], "jobs_wall_s": timing}, indent=1) + "\n")
     for name in ("hugoniot_us_up", "hugoniot_stress_density"):
         if (out / f"{name}.png").is_file():
             shutil.copy(out / f"{name}.png", ROOT / "bench" / "figures" / f"{name}{bed.suffix}.png")
-    write_report(bed, h, wall, args.seeds, failed, timing, structure_rows(summaries))
+    write_report(bed, h, wall, args.seeds, failed, timing, structure_rows(summaries), law["phi0"])
     return 0
 
 
@@ -157,11 +157,11 @@ def structure_rows(summaries: list[dict]) -> list[str]:
     return rows
 
 
-def write_report(bed, h, wall, seeds, failed, timing, structure=()) -> None:
+def write_report(bed, h, wall, seeds, failed, timing, structure=(), law_phi0=float("nan")) -> None:
     lf, pf = h["us_up_fit"], h["us_up_power_fit"]
     lines = [f"# A measured Hugoniot: glass beads at phi0 = 0.55, the {bed.name} bed", "",
              f"Measured by `bench/hugoniot_bench.py --bed {bed.name}` ({sum(p['runs'] for p in h['points'])} runs, {seeds} seeds a "
-             f"speed, sweep wall time {wall / 60:.1f} min on this machine, finished runs reused) around "
+             f"speed; the runs took {wall / 60:.1f} min of wall time on this machine, their stages' sum) around "
              f"`bench/scenes/{bed.scene.name}`: {bed.about}. Us: the front at half the plateau pressure "
              "against time; up: minus the mean axial velocity behind the front; sigma and phi behind: medians over "
              "the tracked frames (tubedem.analysis.waves). Mean +- spread over seeds.", "",
@@ -182,7 +182,9 @@ def write_report(bed, h, wall, seeds, failed, timing, structure=()) -> None:
     lines += ["", "Mass residual: (phi1 - phi0 Us/(Us - up))/phi1; momentum residual: (sigma - rho_s phi0 Us up)/sigma. "
               "Continuum: the zero-friction shock of Hill & Kapila section 4.1 on the bed's own compaction law "
               "(bench/scenes/hugoniot_law.toml, slow runs of the same beads to 15 MPa, `tubedem law`) at the "
-              "measured up, with the DEM's difference from it in brackets.", "",
+              "measured up, with the DEM's difference from it in brackets; '-' where there is none: the bed ahead "
+              "is denser than the law's bed starts (the law's bed is 100 mm long in a 10 mm tube, its interior at "
+              f"phi0 = {law_phi0:.4f}), or the shock lies beyond the measured law.", "",
               "## Fits over every run", "", f"- Us = c0 + s up: {_fmt(lf)}", f"- Us = A up^n: {_fmt(pf)}", "",
               "Borg & Vogler found Us = 1.410 up + 399 m/s for their mesoscale WC and 1.456 up + 452.8 m/s for the "
               "experiment; a Hertzian bed at jamming has no linear sound speed, and its shock speed grows as up^(1/5) "

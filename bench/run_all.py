@@ -7,13 +7,15 @@ import sys
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-BENCHES = ["effects_bench.py", "packing_bench.py", "accuracy_bench.py", "instruments_bench.py", "mobilisation_bench.py",
-           "friction_bench.py", "seeds_bench.py", "hugoniot_bench.py", "scale_bench.py", "overhead_bench.py", "pour_bench.py"]
+BENCHES = [(name, []) for name in (
+    "effects_bench.py", "packing_bench.py", "accuracy_bench.py", "instruments_bench.py", "mobilisation_bench.py",
+    "friction_bench.py", "seeds_bench.py", "hugoniot_bench.py", "law_rate_bench.py", "scale_bench.py",
+    "overhead_bench.py", "pour_bench.py")] + [("engines_bench.py", ["--physics", "--throughput"])]
 
 if __name__ == "__main__":
     rc = 0
-    for name in BENCHES:
+    for name, args in BENCHES:
         if (HERE / name).exists():
             print(f"== {name}", flush=True)
-            rc |= subprocess.call([sys.executable, str(HERE / name), *sys.argv[1:]])
+            rc |= subprocess.call([sys.executable, str(HERE / name), *args, *sys.argv[1:]])
     sys.exit(rc)
