@@ -12,7 +12,8 @@ inputs/scenes/zero_friction_shock.toml.
 --throughput: the piston stage's particle-steps per second per core of both engines, on 1 and 2
 MPI ranks, on the demo (3,300 grains), bench/scenes/hugoniot_base.toml (about 20,000) and
 inputs/scenes/long_tube.toml (about 100,000; text frames, which both engines write), each with its
-stroke cut to about --steps steps and the scene's own outputs, one run at a time, side by side in
+stroke cut to about --steps steps and the scene's own outputs (the friction fit, which a cut stroke
+cannot feed, is off: it changes the analysis, not the stage), one run at a time, side by side in
 one invocation; the speed-up of 2 ranks over 1.
 
 Writes bench/ENGINES.md and bench/engines.json (each part keeps the other's last numbers).
@@ -114,6 +115,8 @@ def throughput(args):
         grid = {"numerics.engine": list(ENGINES), "numerics.processes": [1, 2], "piston.stroke_m": [stroke]}
         if sc.output.dump_format != "text":
             grid["output.dump_format"] = ["text"]
+        if sc.output.friction_length_fit:       # a cut stroke loads too few slices to fit; the stage is the same
+            grid["output.friction_length_fit"] = [False]
         rows = sweep(scene_path, grid, 1, ROOT / "results" / "engines" / f"throughput_{name}")
         for row in rows:
             s = row["summary"]
