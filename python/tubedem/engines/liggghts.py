@@ -254,8 +254,9 @@ class Liggghts:
             args += ["-var", k, _fmt(v)]
         cmd = self.profile.command(args)
         script = dest / f"run_{stage.name}.sh"
+        env = "".join(f"export {k}={shlex.quote(v)}\n" for k, v in self.profile.env.items())
         script.write_text("#!/bin/sh\n# repeat this stage by hand, from the run directory\ncd \"$(dirname \"$0\")/..\"\n"
-                          + " \\\n  ".join(shlex.quote(c) for c in cmd) + "\n")
+                          + env + " \\\n  ".join(shlex.quote(c) for c in cmd) + "\n")
         script.chmod(0o755)
         return cmd
 
