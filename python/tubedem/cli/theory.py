@@ -20,7 +20,8 @@ import types
 import numpy as np
 
 from tubedem.cli.common import OneLineParser, report_errors
-from tubedem.cli.theory_commands import COMMANDS as _COMMANDS, TheoryInputError
+from tubedem.cli.predict import add_predict_parser, cmd_predict
+from tubedem.cli.theory_commands import COMMANDS as _THEORY_COMMANDS, TheoryInputError
 from tubedem.errors import TubedemError, UserInputError
 
 
@@ -114,6 +115,8 @@ def add_theory_parser(subparsers) -> argparse.ArgumentParser:
     _scale_options(p)
     p.add_argument("--plot", metavar="FILE", help="plot p against x at the output times")
 
+    add_predict_parser(sub)
+
     p = sub.add_parser("wall-heating", help="wall temperature from frictional heating (section 5)")
     p.add_argument("--q-w-m2", type=float, help="constant wall heat flux (W/m^2) >= 0; default: from the "
                                                 "state behind the zero-friction shock (options below)")
@@ -168,6 +171,9 @@ def _jsonable(v):
     if isinstance(v, np.integer):
         return int(v)
     return v
+
+
+_COMMANDS = {**_THEORY_COMMANDS, "predict": cmd_predict}
 
 
 def _run(args) -> int:

@@ -18,7 +18,7 @@ from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import PchipInterpolator
+from scipy.interpolate import CubicHermiteSpline, PchipInterpolator
 
 
 class CompactionLaw(ABC):
@@ -175,8 +175,15 @@ class TabulatedLaw(CompactionLaw):
         self.phi0 = float(f[0])
         self._phi_limit = float(phi_limit)
         slope0 = float(self._df(0.0))
-        if not slope0 > 0.0:  # PCHIP's one-sided end slope can vanish; fall back to the secant
+        if not slope0 > 0.0:
+            # PCHIP's one-sided end slope can vanish, which would make the bed rigid at zero load
+            # (an infinite impedance): start on the first secant instead, a cubic Hermite that stays
+            # monotone (PCHIP's next slope is at most three secants, Fritsch & Carlson)
             slope0 = float((f[1] - f[0]) / (self._p[1] - self._p[0]))
+            d = self._df(self._p)
+            d[0] = slope0
+            self._f = CubicHermiteSpline(self._p, f, d, extrapolate=False)
+            self._df = self._f.derivative()
         self._slope0 = slope0
         self.S0_per_pa = float(S0_per_pa) if S0_per_pa is not None else slope0 / self.phi0
         if not self.S0_per_pa > 0.0:

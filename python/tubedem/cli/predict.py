@@ -1,0 +1,97 @@
+"""The ``tubedem theory predict`` command: a dynamic DEM run against the continuum built from its own measurements.
+
+``tubedem theory predict RUN_DIR --law compaction_law.json [--calibration RUN_DIR] [--preload-pa P]
+[--out predict.json] [--plot FILE]`` builds the Hill & Kapila problem from the run (``tubedem.study.predict``),
+solves it to the run's last frame, writes the full comparison to ``--out`` and prints its summary.
+"""
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+from tubedem.errors import UserInputError
+
+
+def add_predict_parser(sub):
+    p = sub.add_parser("predict", help="a dynamic DEM run against the continuum solution calibrated on it (section 4.3)")
+    p.add_argument("run_dir", metavar="RUN_DIR", help="a finished DEM run with wall friction and stress profiles")
+    p.add_argument("--law", required=True, metavar="FILE", help="compaction_law.json of `tubedem law` (the same beads)")
+    p.add_argument("--calibration", metavar="RUN_DIR",
+                   help="a run whose summary gives K and mu_mobilised (default: the run's own loaded slices)")
+    p.add_argument("--preload-pa", type=float, default=1e5,
+                   help="pressure at which S0, hence a0 and the Mach numbers, are taken (Pa, default 1e5); "
+                        "the dimensional prediction does not depend on it")
+    p.add_argument("--cells", type=int, default=1500, help="mass cells of the solver, 100..100000 (default 1500)")
+    p.add_argument("--out", default="predict.json", help="the full comparison (default predict.json)")
+    p.add_argument("--plot", metavar="FILE", help="stress profiles, front amplitude and position, side by side")
+    return p
+
+
+def cmd_predict(args) -> dict:
+    from tubedem.api import open_run
+    from tubedem.io.atomic import write_text_atomic
+    from tubedem.study.law import read_law_table
+    from tubedem.study.predict import calibrate, predict
+
+    if not 100 <= args.cells <= 100000:
+        raise UserInputError(f"--cells {args.cells}: allowed: 100 to 100000")
+    if not (math.isfinite(args.preload_pa) and args.preload_pa > 0):
+        raise UserInputError(f"--preload-pa {args.preload_pa}: allowed: a pressure > 0")
+    run = open_run(args.run_dir)
+    s = run.summary
+    if not s.get("mu_w"):
+        raise UserInputError(f"run directory {run.path}: friction.tube_wall = 0; allowed: a run with wall friction")
+    calib = None
+    if args.calibration:
+        calib = open_run(args.calibration).summary
+        for key in ("K", "mu_mobilised"):
+            if not isinstance(calib.get(key), (int, float)):
+                raise UserInputError(f"--calibration {args.calibration}: summary.json has no {key}; allowed: a run "
+                                     f"with output.friction_length_fit = true")
+    cal, law = calibrate(s, run.profiles, read_law_table(args.law), preload_pa=args.preload_pa, calibration=calib)
+    result = predict(s, run.profiles, cal, law, n_cells=args.cells)
+    try:
+        write_text_atomic(Path(args.out), json.dumps(result, indent=1, default=_finite) + "\n")
+    except OSError as exc:
+        raise UserInputError(f"--out {args.out}: cannot be written ({exc.strerror})") from None
+    if args.plot:
+        _plot(result, args.plot)
+    brief = {k: v for k, v in result.items() if k not in ("frames", "continuum_shock")}
+    brief["frames"] = [{k: v for k, v in r.items() if k != "profile"} for r in result["frames"]]
+    brief["out"] = str(args.out)
+    return brief
+
+
+def _finite(v):
+    return None if isinstance(v, float) and not math.isfinite(v) else v
+
+
+def _plot(result: dict, path: str) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    frames = result["frames"]
+    fig, (a, b, c) = plt.subplots(1, 3, figsize=(13, 4))
+    pick = frames[:: max(1, len(frames) // 5)]
+    for r in pick:
+        line, = a.plot(np.asarray(r["profile"]["s_m"]) * 1e3, np.asarray(r["profile"]["dem_pa"]) / 1e6, lw=1,
+                       label=f"{r['time_s'] * 1e6:.0f} us")
+        a.plot(np.asarray(r["profile"]["s_m"]) * 1e3, np.asarray(r["profile"]["continuum_pa"]) / 1e6, "--",
+               color=line.get_color(), lw=1)
+    a.set_xlabel("distance ahead of the piston (mm)"); a.set_ylabel("axial stress (MPa)")
+    a.set_title("DEM (solid), continuum (dashed)"); a.legend(fontsize=7)
+    for key, style, label in (("dem", "o", "DEM"), ("continuum", "s", "continuum")):
+        x = [r[f"front_{key}_m"] * 1e3 for r in frames]
+        y = [r[f"amplitude_{key}_pa"] / 1e6 for r in frames]
+        b.plot(x, y, style, ms=3, label=label)
+        c.plot([r["time_s"] * 1e6 for r in frames], x, style, ms=3, label=label)
+    b.set_xlabel("front: distance ahead of the piston (mm)"); b.set_ylabel("leading-front amplitude (MPa)"); b.legend()
+    c.set_xlabel("time (us)"); c.set_ylabel("front ahead of the piston (mm)"); c.legend()
+    fig.tight_layout()
+    try:
+        fig.savefig(path, dpi=120)
+    except (OSError, ValueError) as exc:
+        raise UserInputError(f"--plot {path}: cannot be written ({exc})") from None
