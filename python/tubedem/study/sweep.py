@@ -21,6 +21,7 @@ import math
 import os
 import subprocess
 import sys
+import threading
 import time
 import tomllib
 from concurrent.futures import ThreadPoolExecutor
@@ -131,9 +132,15 @@ def _run_point(point: SweepPoint, run_dir: str, command: list[str]) -> SweepPoin
     scene_file = Path(str(out) + ".toml")
     scene_file.write_text(point.scene_text)
     t0 = time.perf_counter()
-    proc = subprocess.Popen([*command, "run", str(scene_file), "--out", str(out), "--quiet", "--no-progress"],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    _RUNNING.add(proc)
+    # started and registered at once, under the lock stop_running takes: a run whose child exists
+    # before Popen returns is never missed by a Ctrl-C, and none starts after it
+    with _LOCK:
+        if _STOPPING.is_set():
+            point.status, point.error = "failed", "the sweep was stopped"
+            return point
+        proc = subprocess.Popen([*command, "run", str(scene_file), "--out", str(out), "--quiet", "--no-progress"],
+                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        _RUNNING.add(proc)
     try:
         _, stderr = proc.communicate()
     finally:
@@ -149,6 +156,8 @@ def _run_point(point: SweepPoint, run_dir: str, command: list[str]) -> SweepPoin
 
 
 _RUNNING: set[subprocess.Popen] = set()        # the runs this process started (local executors)
+_LOCK = threading.Lock()                        # a run's start and registration, against stop_running
+_STOPPING = threading.Event()                   # set by stop_running: no further run starts
 
 
 def finished_run_dirs(sweep_dir: str | os.PathLike) -> list[Path]:
@@ -164,11 +173,15 @@ def finished_run_dirs(sweep_dir: str | os.PathLike) -> list[Path]:
 
 
 def stop_running(grace_s: float = 30.0) -> None:
-    """SIGTERM to every run this process started, then wait for each (it writes its FAILED)."""
-    for proc in list(_RUNNING):
+    """SIGTERM to every run this process started, then wait for each (it writes its FAILED); no
+    run starts after it."""
+    with _LOCK:
+        _STOPPING.set()
+        running = list(_RUNNING)
+    for proc in running:
         proc.terminate()
     deadline = time.monotonic() + grace_s
-    for proc in list(_RUNNING):
+    for proc in running:
         try:
             proc.wait(timeout=max(0.1, deadline - time.monotonic()))
         except subprocess.TimeoutExpired:
@@ -193,6 +206,7 @@ class Sweep:
         echo = echo or (lambda msg: None)
         (self.out / "runs").mkdir(parents=True, exist_ok=True)
         own = executor is None
+        _STOPPING.clear()
         executor = executor or ThreadPoolExecutor(max_workers=jobs)
         futures = {}
         try:
