@@ -123,8 +123,11 @@ def test_ctrl_c_stops_the_sweep_and_its_runs(scene_file, fake, tmp_path):
     with status 130, sweep.csv written, and no run left behind."""
     slow = tmp_path / "slow.toml"
     slow.write_text(SMALL_SCENE + "\n[pour]\nrest_speed_m_s = 0.03\n")        # sleeps 28 s
+    # the sweep as a terminal starts it: a shell's background job (a CI script run with &) starts
+    # with SIGINT ignored, which Python then leaves ignored
     code = textwrap.dedent(f"""
-        import sys
+        import signal, sys
+        signal.signal(signal.SIGINT, signal.default_int_handler)
         from tubedem.cli.common import report_errors
         from tubedem.study.sweep import Sweep, plan
         pts = plan({str(slow)!r}, {{"piston.speed_m_s": [0.1, 0.2, 0.15]}}, seeds=1)
