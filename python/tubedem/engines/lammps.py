@@ -28,7 +28,7 @@ from pathlib import Path
 
 from tubedem.engines.effects import BY_NAME, active_effects
 from tubedem.engines.liggghts import LaunchProfile
-from tubedem.engines.render import VAR_DOCS, _safe_comment, _script_value, dump_columns, frame_suffix
+from tubedem.engines.render import VAR_DOCS, _safe_comment, dump_columns, frame_suffix, target_stop, variable_lines
 from tubedem.errors import SceneError
 from tubedem.scene import Scene
 from tubedem.timestep import rayleigh_time_s
@@ -128,9 +128,7 @@ def render_piston(scene: Scene, values: dict) -> str:
             "# Runnable by hand from a run directory, with the lammps wheel's lmp and MPICH's libraries:",
             "#   LD_LIBRARY_PATH=<venv>/lib <venv>/bin/lmp -in inputs/in.piston -var NAME VALUE ...   (SI units throughout)",
             ""]
-    width = max(len(k) for k in values)
-    for k, v in values.items():
-        head.append(f"variable {k:<{width}} index {_script_value(k, v):<24} # {LAMMPS_VAR_DOCS[k]}")
+    head += variable_lines(values, LAMMPS_VAR_DOCS)
     keep = ["contacts"]
     body = ["", "units         si", "atom_style    sphere", "atom_modify   map array", "boundary      f f f",
             "newton        off", "comm_modify   vel yes", "read_data     ${data}",
@@ -199,26 +197,7 @@ def render_piston(scene: Scene, values: dict) -> str:
 
     body += [*dump("frames", "${dump_every}"), ""]
     if "target_force" in values:
-        body += ["# stopped at a target load, as inputs/inc.target: blocks of thermo_every steps, at most",
-                 "# max_checks, until the block-averaged piston force exceeds target_force (N)",
-                 "fix pistonavg all ave/time 1 ${thermo_every} ${thermo_every} v_F_pist",
-                 "variable F_avg equal f_pistonavg",
-                 "run 0 post no",
-                 "label piston_run",
-                 "variable chunk loop ${max_checks}",
-                 "  run ${thermo_every} pre no post no",
-                 '  if "${F_avg} > ${target_force}" then "jump SELF piston_done"',
-                 "  next chunk",
-                 "  jump SELF piston_run",
-                 "label piston_done",
-                 "variable final_step equal step",
-                 "variable off_frame equal step%${dump_every}",
-                 'print "tubedem: piston stage ends at step ${final_step} with piston force ${F_avg} N (block average)"',
-                 'if "${off_frame} == 0" then "jump SELF piston_end"',
-                 "undump frames",
-                 *dump("last", "1"),
-                 "run 0 post no",
-                 "label piston_end"]
+        body += target_stop(list(dump("last", "1")))
     else:
         body.append("run ${steps}")
     return "\n".join(head + body) + "\n"

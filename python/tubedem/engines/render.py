@@ -149,6 +149,21 @@ def _script_value(name: str, v) -> str:
     return text
 
 
+def variable_lines(values: dict, docs: dict = VAR_DOCS) -> list[str]:
+    """``variable NAME index VALUE  # doc`` for every stage variable, each value a checked plain word."""
+    width = max(len(k) for k in values)
+    return [f"variable {k:<{width}} index {_script_value(k, v):<24} # {docs[k]}" for k, v in values.items()]
+
+
+def target_stop(last_dump: list[str], then: list[str] = ()) -> list[str]:
+    """The stop at the target load (inputs/inc.target, then ``then``: any hold or unloading) and, when
+    it falls between two frames, a frame of its own (``last_dump``: the dump commands of that frame;
+    run 0 tallies the per-atom stress). inc.target is LAMMPS syntax too: both engines take these lines."""
+    return ["include inputs/inc.target", *then,
+            'if "${off_frame} == 0" then "jump SELF piston_end"',
+            "undump frames", *last_dump, "run 0 post no", "label piston_end"]
+
+
 def render_stage(scene: Scene, stage: str, values: dict, restart_file: str | None = None) -> str:
     """The complete input script of ``stage``; ``values`` gives every variable's default.
     With ``restart_file`` the piston stage continues from that LIGGGHTS restart file. No scene text
@@ -163,10 +178,7 @@ def render_stage(scene: Scene, stage: str, values: dict, restart_file: str | Non
             "# Runnable by hand from the repository root or a run directory:",
             f"#   liggghts -in inputs/in.{stage} -var NAME VALUE ...   (SI units throughout)",
             ""]
-    width = max(len(k) for k in values)
-    for k, v in values.items():
-        text = _script_value(k, v)
-        head.append(f"variable {k:<{width}} index {text:<24} # {VAR_DOCS[k]}")
+    head += variable_lines(values)
     body = [""] if restart_file else ["", "include inputs/inc.domain"]
     if restart_file:
         body += [f"read_restart {restart_file}", "include inputs/inc.reread"]
@@ -236,14 +248,10 @@ def render_stage(scene: Scene, stage: str, values: dict, restart_file: str | Non
             body += ["include inputs/inc.target", "include inputs/inc.hold"]
         elif "target_force" in values:
             # a stop between two frames writes its own frame (run 0 tallies the per-atom stress)
-            body += ["include inputs/inc.target", *(["include inputs/inc.hold"] if "hold_steps" in values else []),
-                     *(["include inputs/inc.unload"] if "unload_force" in values else []),
-                     'if "${off_frame} == 0" then "jump SELF piston_end"',
-                     "undump frames",
-                     f"dump last all custom 1 ${{out_dir}}/dumps/dump.*.{ext} {' '.join(cols)}",
-                     f"dump_modify last {modify}",
-                     "run 0 post no",
-                     "label piston_end"]
+            body += target_stop([f"dump last all custom 1 ${{out_dir}}/dumps/dump.*.{ext} {' '.join(cols)}",
+                                 f"dump_modify last {modify}"],
+                                [*(["include inputs/inc.hold"] if "hold_steps" in values else []),
+                                 *(["include inputs/inc.unload"] if "unload_force" in values else [])])
         else:
             body.append("run ${steps}")
         if scene.output.step_halving_replay:
