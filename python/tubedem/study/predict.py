@@ -23,7 +23,7 @@ import numpy as np
 
 from tubedem.errors import UserInputError
 from tubedem.geometry import piston_face_of_run
-from tubedem.theory.compaction import TabulatedLaw, kappa_from_lateral_ratio
+from tubedem.theory.compaction import Scaling, TabulatedLaw
 
 __all__ = ["Calibration", "calibrate", "leading_front", "predict", "loaded_ratios"]
 
@@ -55,6 +55,11 @@ class Calibration:
 
     def as_dict(self) -> dict:
         return asdict(self)
+
+    @property
+    def scaling(self) -> Scaling:
+        """The theory's scales of this problem (tubedem.theory.compaction.Scaling)."""
+        return Scaling(self.phi0, self.S0_per_pa, self.rho0_kg_m3, self.K, self.delta_m, self.mu)
 
 
 def loaded_ratios(profiles, exclude_m: float) -> tuple[float, float]:
@@ -112,17 +117,14 @@ def calibrate(summary: dict, profiles, law_table: tuple[np.ndarray, np.ndarray],
     if not (K > 0 and mu_mob > 0):
         raise UserInputError(f"K = {K:g}, mu_mob = {mu_mob:g}: the wall carries no friction; allowed: a run with "
                              f"wall friction")
-    kappa = kappa_from_lateral_ratio(K)
-    rho0 = float(summary["density_kg_m3"]) * phi0
-    delta = float(summary["delta_m"])
-    l_f = delta / (mu_mob * K)
-    a0 = math.sqrt(kappa / (rho0 * s0))
+    law = TabulatedLaw(p, phi, S0_per_pa=s0)
+    sc = Scaling.from_bed(law, float(summary["density_kg_m3"]), float(summary["delta_m"]), mu_mob / phi0, K)
     u = float(summary["piston_speed_m_s"])
-    cal = Calibration(phi0=phi0, rho0_kg_m3=rho0, K=K, mu_mobilised=mu_mob, kappa=kappa, mu=mu_mob / phi0,
-                      delta_m=delta, friction_length_m=l_f, preload_pa=preload_pa, S0_per_pa=s0,
-                      sound_speed_m_s=a0, time_s=l_f / a0, axial_stress_pa=kappa / s0, piston_speed_m_s=u,
-                      mach_piston=u / a0, ratios_from=source)
-    return cal, TabulatedLaw(p, phi, S0_per_pa=s0)
+    cal = Calibration(phi0=phi0, rho0_kg_m3=sc.rho0_kg_m3, K=K, mu_mobilised=mu_mob, kappa=sc.kappa, mu=sc.mu,
+                      delta_m=sc.delta_m, friction_length_m=sc.length_m, preload_pa=preload_pa, S0_per_pa=s0,
+                      sound_speed_m_s=sc.speed_m_s, time_s=sc.time_s, axial_stress_pa=sc.axial_stress_pa,
+                      piston_speed_m_s=u, mach_piston=float(sc.mach(u)), ratios_from=source)
+    return cal, law
 
 
 def leading_front(s_m: np.ndarray, sigma_pa: np.ndarray, window_m: float, floor_pa: float) -> tuple[float, float]:
@@ -163,7 +165,7 @@ def predict(summary: dict, profiles, cal: Calibration, law: TabulatedLaw, *, n_c
     t_end = float(t_dem[frames[-1]]) / cal.time_s
     sol = solve_piston(law, cal.mach_piston, t_end, friction=1.0, n_cells=n_cells,
                        output_times=t_dem[frames] / cal.time_s)
-    dim = sol.dimensional(_Scales(cal))
+    dim = sol.dimensional(cal.scaling)
     rows = []
     for i, k in enumerate(frames):
         s = zp[k] - z[::-1]                              # distance ahead of the piston, increasing
@@ -199,29 +201,3 @@ def predict(summary: dict, profiles, cal: Calibration, law: TabulatedLaw, *, n_c
                                       "largest": float(max(pos, key=abs)) if pos else None},
             "profile_rms_over_dem_max_median": float(np.nanmedian([r["profile_rms_over_dem_max"] for r in rows]))}
 
-
-@dataclass(frozen=True)
-class _Scales:
-    """The dimensional scales ContinuumSolution.dimensional reads, from a Calibration."""
-
-    cal: Calibration
-
-    @property
-    def time_s(self):
-        return self.cal.time_s
-
-    @property
-    def length_m(self):
-        return self.cal.friction_length_m
-
-    @property
-    def pressure_pa(self):
-        return 1.0 / self.cal.S0_per_pa
-
-    @property
-    def axial_stress_pa(self):
-        return self.cal.axial_stress_pa
-
-    @property
-    def speed_m_s(self):
-        return self.cal.sound_speed_m_s
