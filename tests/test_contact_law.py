@@ -11,16 +11,16 @@ import os
 import re
 import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+
+from tubedem.engines.lammps import lammps_env, lammps_executable
 
 pytestmark = pytest.mark.liggghts
 
 E_PA, NU, RHO, E_REST, MU = 6.3e9, 0.22, 2500.0, 0.5, 0.5
 D_M = 1.0e-3
-LMP = Path(sys.prefix) / "bin" / "lmp"          # the lammps wheel's executable
 
 
 def two_spheres(engine: str, gap_m: float, speed_m_s: float, steps: int) -> str:
@@ -55,20 +55,20 @@ def two_spheres(engine: str, gap_m: float, speed_m_s: float, steps: int) -> str:
     return "\n".join(head + tail) + "\n"
 
 
-def run(engine: str, script: str, tmp_path: Path) -> tuple[float, float]:
+def run(engine: str, script: str, tmp_path: Path) -> tuple[float, ...]:
+    """The numbers of the script's last ``RESULT`` line, run on ``engine``."""
     path = tmp_path / f"in.{engine}"
     path.write_text(script)
     if engine == "liggghts":
         cmd, env = ["liggghts", "-in", str(path)], None
     else:
-        if not LMP.is_file():
+        if lammps_executable() is None:
             pytest.skip("the lammps wheel is not installed (make setup installs it)")
-        cmd = [str(LMP), "-in", str(path), "-log", "none"]
-        env = {**os.environ, "LD_LIBRARY_PATH": f"{Path(sys.prefix) / 'lib'}:{os.environ.get('LD_LIBRARY_PATH', '')}"}
+        cmd, env = [lammps_executable(), "-in", str(path), "-log", "none"], {**os.environ, **lammps_env()}
     out = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=120, env=env).stdout
-    hit = re.findall(r"^RESULT (\S+) (\S+)", out, re.M)
+    hit = re.findall(r"^RESULT (.+)$", out, re.M)
     assert hit, out[-2000:]
-    return float(hit[-1][0]), float(hit[-1][1])
+    return tuple(float(v) for v in hit[-1].split())
 
 
 @pytest.mark.skipif(shutil.which("liggghts") is None, reason="liggghts is not on PATH")
@@ -116,10 +116,7 @@ def test_a_sheared_contact_gives_the_mindlin_spring(engine, tmp_path):
     e_star, r_star = E_PA / (2 * (1 - NU**2)), D_M / 4
     g_star = E_PA / (2 * (1 + NU)) / (2 * (2 - NU))
     for steps, sliding in ((200, False), (2000, True)):      # x = 0.2 um, then 2 um (the limit: 0.77 um)
-        script = sheared_pair(engine, overlap, 1.0, steps)
-        path = tmp_path / f"in.{engine}"
-        path.write_text(script)
-        f = _result(engine, path, tmp_path)
+        f = run(engine, sheared_pair(engine, overlap, 1.0, steps), tmp_path)
         x = f[2]
         dz = D_M - overlap
         dist = math.hypot(dz, x)
@@ -130,16 +127,3 @@ def test_a_sheared_contact_gives_the_mindlin_spring(engine, tmp_path):
         fx = fn * x / dist - ft * dz / dist
         assert f[0] == pytest.approx(fx, rel=1e-3), (engine, sliding)
 
-
-def _result(engine: str, path: Path, tmp_path: Path) -> tuple[float, float, float]:
-    if engine == "liggghts":
-        cmd, env = ["liggghts", "-in", str(path)], None
-    else:
-        if not LMP.is_file():
-            pytest.skip("the lammps wheel is not installed (make setup installs it)")
-        cmd = [str(LMP), "-in", str(path), "-log", "none"]
-        env = {**os.environ, "LD_LIBRARY_PATH": f"{Path(sys.prefix) / 'lib'}:{os.environ.get('LD_LIBRARY_PATH', '')}"}
-    out = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=120, env=env).stdout
-    hit = re.findall(r"^RESULT (\S+) (\S+) (\S+)", out, re.M)
-    assert hit, out[-2000:]
-    return tuple(float(v) for v in hit[-1])
