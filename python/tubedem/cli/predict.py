@@ -38,6 +38,9 @@ def cmd_predict(args) -> dict:
         raise UserInputError(f"--cells {args.cells}: allowed: 100 to 100000")
     if not (math.isfinite(args.preload_pa) and args.preload_pa > 0):
         raise UserInputError(f"--preload-pa {args.preload_pa}: allowed: a pressure > 0")
+    out_dir = Path(args.out).resolve().parent
+    if not out_dir.is_dir():                    # before the solve, not after it
+        raise UserInputError(f"--out {args.out}: folder {out_dir} does not exist; allowed: a file in an existing folder")
     run = open_run(args.run_dir)
     s = run.summary
     if not s.get("mu_w"):

@@ -141,7 +141,7 @@ class _Stepper:
             step = np.zeros(n + 1)
             step[1:n] = delta
             dpsi = r_dh * np.diff(step)
-            with np.errstate(divide="ignore", invalid="ignore"):
+            with np.errstate(divide="ignore", invalid="ignore", over="ignore"):     # masked entries
                 lim = np.where(dpsi < 0.0, 0.9 * (psi - self.psi_min) / -dpsi, np.inf)
             lam = min(1.0, float(lim.min()))
             m += lam * step
