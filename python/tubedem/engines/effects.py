@@ -15,7 +15,7 @@ from typing import Any, Callable
 
 from tubedem.scene import SCHEMA, Scene
 
-STAGES = ("pour", "perturb", "piston")
+STAGES = ("pour", "perturb", "preload", "piston")
 
 
 def _positive(v) -> bool:
@@ -80,7 +80,7 @@ EFFECTS: tuple[Effect, ...] = (
            (When("pour", note="stage pour needs it"), _piston("physics.gravity_in_piston_stage")),
            include="inc.gravity"),
     Effect("grain_friction", "tangential history between grains (Coulomb friction mu_p)",
-           _friction("friction.particle")),
+           (*_friction("friction.particle"), When("preload", "friction.particle", _positive))),
     Effect("tube_wall_friction", "tangential history on the tube wall (mu_w)", _friction("friction.tube_wall")),
     Effect("piston_friction", "tangential history on the piston", (_piston("friction.piston", _positive),)),
     Effect("end_plate_friction", "tangential history on the end plate", _friction("friction.end_plate")),
@@ -91,7 +91,7 @@ EFFECTS: tuple[Effect, ...] = (
            pair_model="cohesion sjkr"),
     Effect("damping", "viscous normal and tangential damping from the restitution coefficient",
            (When("pour", note="stage pour settles the bed with it"), When("perturb", "material.restitution", _below_one),
-            _piston("material.restitution", _below_one))),
+            When("preload", "material.restitution", _below_one), _piston("material.restitution", _below_one))),
     Effect("per_atom_stress", "per-atom stress (compute stress/atom) for the slice stresses",
            (_piston("output.stress_profiles"),
             _piston("output.friction_length_fit", note="the fit needs the axial stress"),

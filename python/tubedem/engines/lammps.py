@@ -94,6 +94,9 @@ def check_scene(scene: Scene) -> None:
         if scene[key]:
             raise SceneError(f"scene key {key}: the LAMMPS stage moves its piston at one speed to its target; "
                              f"allowed: {key} off, or numerics.engine = 'liggghts'")
+    if scene.preload.stress_pa > 0:
+        raise SceneError("scene key preload.stress_pa: the preloaded bed is handed to the piston stage in a LIGGGHTS "
+                         "restart file (its contacts' tangential springs with it); allowed: 0, or numerics.engine = 'liggghts'")
     if scene.output.dump_format != "text":
         raise SceneError("scene key output.dump_format = 'binary': the LAMMPS stage writes text frames; "
                          "allowed: 'text', or numerics.engine = 'liggghts'")

@@ -60,6 +60,8 @@ VAR_DOCS = {
     "max_chunks": "chunks of steps before giving up",
     "max_checks": "target-force checks, one per thermo_every steps, before giving up",
     "hold_steps": "steps the piston is held still once the target force is reached",
+    "preload_force": "N, the piston force the preload's servo holds",
+    "servo_window": "steps over which the preload's servo averages the piston force",
     "unload_force": "N, the unloading ends once the piston force falls below it",
     "unload_checks": "force checks of the unloading, one per thermo_every steps, before it ends anyway",
     "restart_every": "steps between restart files",
@@ -72,6 +74,9 @@ STAGE_DOC = {
             "(Borg & Vogler, section 2, first step of pour-shrink-perturb)",
     "perturb": "perturb the shrunk bed: random grain velocities (in the data file), gravity off, "
                "between the end plate and a lid (Borg & Vogler section 2, third step)",
+    "preload": "press the bed with a frictionless piston, walls and grains to the preload stress, then hold "
+               "the piston still while the bed settles: the bed the piston stage starts from has a sound speed "
+               "(Hill & Kapila, section 4.3)",
     "piston": "a planar piston pushes the bed at constant speed against a fixed end plate "
               "(Hill & Kapila, section 4.2)",
 }
@@ -166,7 +171,8 @@ def target_stop(last_dump: list[str], then: list[str] = ()) -> list[str]:
 
 def render_stage(scene: Scene, stage: str, values: dict, restart_file: str | None = None) -> str:
     """The complete input script of ``stage``; ``values`` gives every variable's default.
-    With ``restart_file`` the piston stage continues from that LIGGGHTS restart file. No scene text
+    With ``restart_file`` the piston stage continues from that LIGGGHTS restart file: a killed
+    stage's, or the preload stage's (written at step 0). No scene text
     reaches the script as anything but a comment of safe characters or a checked plain value."""
     on = active_effects(scene, stage)
     tube = tube_commands(scene.section)
@@ -182,6 +188,7 @@ def render_stage(scene: Scene, stage: str, values: dict, restart_file: str | Non
     body = [""] if restart_file else ["", "include inputs/inc.domain"]
     if restart_file:
         body += [f"read_restart {restart_file}", "include inputs/inc.reread"]
+
     elif stage == "pour":
         body += ["region domain block -${box_half} ${box_half} -${box_half} ${box_half} -0.0001 ${box_height} units box"]
         grid = scene.pour.processor_grid
@@ -206,7 +213,9 @@ def render_stage(scene: Scene, stage: str, values: dict, restart_file: str | Non
     if stage == "pour":
         body += tube.fill_region
         body.append("include inputs/inc.insert_bidisperse" if "radius_small" in values else "include inputs/inc.insert")
-    if stage == "piston":
+    if stage == "preload":
+        body.append("include inputs/inc.servo")
+    if stage in ("preload", "piston"):
         body += ["include inputs/inc.piston",
                  _wall(on, "pistonwall", "piston_friction", "mesh n_meshes 1 meshes piston")]
     body += ["fix integr all nve/sphere", ""]
@@ -230,6 +239,21 @@ def render_stage(scene: Scene, stage: str, values: dict, restart_file: str | Non
              f"thermo_modify lost {lost} norm no format float %.15g", ""]
     if stage == "pour":
         body.append("include inputs/inc.settle")
+    elif stage == "preload":
+        # inc.target presses to the preload (block-averaged force), inc.hold stops the piston there
+        # the restart file hands the pressed bed on with its contacts' tangential springs (a data file loses them)
+        # the servo moves the piston at a varying speed: its travel is the running mean velocity x time
+        body += ["fix servoavg all ave/time 1 1 1 v_F_pist ave window ${servo_window}",
+                 "fix pistontravel all ave/time 1 1 1 v_piston_vz ave running",
+                 "variable piston_travel equal -f_pistontravel*step*dt",
+                 "include inputs/inc.target", "include inputs/inc.servo_hold",
+                 'print "tubedem: preload held, piston force ${F_avg} N (block average), piston travel ${piston_travel} m"',
+                 "write_dump all custom ${out_dir}/preloaded.dump id type x y z vx vy vz radius modify sort id "
+                 'format "%d %d %.17g %.17g %.17g %.17g %.17g %.17g %.17g"',
+                 # without the piston's fixes (the piston stage places its own mesh on the pressed face)
+                 # and at step 0, the piston stage's first
+                 "unfix pistonwall", "unfix movepiston", "unfix piston", "unfix servoavg", "unfix pistontravel",
+                 "unfix pistonavg", "reset_timestep 0", "write_restart ${out_dir}/preloaded.restart"]
     elif stage == "perturb":
         body += ["run ${steps}",
                  "write_dump all custom ${out_dir}/perturbed.dump id type x y z vx vy vz radius modify sort id "
@@ -243,6 +267,7 @@ def render_stage(scene: Scene, stage: str, values: dict, restart_file: str | Non
         modify = "sort id" if ext == "bin" else f'sort id format "{fmt}"'
         body += [f"dump frames all custom ${{dump_every}} ${{out_dir}}/dumps/dump.*.{ext} {' '.join(cols)}",
                  f"dump_modify frames {modify}", *_includes(on, ["vtk", "restart_files"]), ""]
+
         if "hold_steps" in values and "unload_force" not in values:
             # held frames fall on the frame interval: the stop itself needs no frame of its own
             body += ["include inputs/inc.target", "include inputs/inc.hold"]
@@ -270,7 +295,7 @@ def write_stage(scene: Scene, stage: str, values: dict, path: str | Path) -> Pat
 def explain(scene: Scene) -> str:
     """Which effects each stage has on, why, and the LIGGGHTS commands each adds."""
     lines = [f"scene {scene.scene.name} ({scene.source or 'no file'})"]
-    for stage in ("pour", "perturb", "piston"):
+    for stage in ("pour", "perturb", *(("preload",) if scene.preload.stress_pa > 0 else ()), "piston"):
         on = active_effects(scene, stage)
         lines.append(f"\nstage {stage}:")
         for e in EFFECTS:

@@ -61,7 +61,7 @@ def material_values(scene: Scene, stage: str, dt: float, radius_max: float) -> d
          "youngs_modulus": p.youngs_modulus_pa if pour else m.youngs_modulus_pa,
          "poisson": m.poisson_ratio,
          "restitution": p.restitution if pour else (m.restitution if "damping" in on else 1.0),
-         "mu_particle": p.friction if pour else (f.particle if piston else 0.0),
+         "mu_particle": p.friction if pour else (f.particle if piston or stage == "preload" else 0.0),
          "mu_wall": p.friction if pour else (f.tube_wall if piston else 0.0),
          "mu_plate": p.friction if pour else (f.end_plate if piston else 0.0),
          "mu_piston": f.piston if piston else 0.0}
@@ -122,6 +122,28 @@ def perturb_values(scene: Scene, radius_min_m: float, radius_max_m: float, lid_z
             "lid_z": lid_z_m, "steps": steps, "thermo_every": max(1, steps // 50)}, steps
 
 
+PRELOAD_MAX_STRAIN = 0.2      # the preload gives up (an error) once its piston has pressed in this share of the bed
+PRELOAD_CHECKS = 200          # force checks (thermo blocks) over that stroke
+PRELOAD_REACHED = 0.95        # the press ends, and the hold begins, at this share of the preload force
+
+
+def preload_values(scene: Scene, radius_min_m: float, radius_max_m: float, lid_z_m: float) -> tuple[dict, int]:
+    """Variables of the preload stage (a frictionless piston presses the bed to preload.stress_pa, then
+    holds still for preload.settle_s) and its most steps."""
+    s = scene
+    dt = piston_dt(s, radius_min_m)
+    stroke_steps = int(math.ceil(PRELOAD_MAX_STRAIN * lid_z_m / (s.preload.speed_m_s * dt)))
+    thermo = max(1, stroke_steps // PRELOAD_CHECKS)
+    hold = thermo * max(1, int(math.ceil(s.preload.settle_s / (dt * thermo))))   # whole servo blocks
+    values = {"out_dir": "packing", "data": "packing/packing.data", "piston_stl": "inputs/preload.stl",
+              **material_values(s, "preload", dt, radius_max_m), "piston_speed": s.preload.speed_m_s,
+              "dump_every": thermo, "thermo_every": thermo,
+              "preload_force": s.preload.stress_pa * s.section.area_m2,
+              "target_force": PRELOAD_REACHED * s.preload.stress_pa * s.section.area_m2,
+              "servo_window": max(1, thermo // 10), "max_checks": max(1, stroke_steps // thermo), "hold_steps": hold}
+    return values, stroke_steps + hold
+
+
 def piston_values(scene: Scene, radius_min_m: float, radius_max_m: float, start_step: int = 0,
                   piston_stl: str = "inputs/piston.stl") -> tuple[dict, int, int]:
     """Variables of the piston stage, its planned steps and the steps between frames. From
@@ -165,6 +187,7 @@ def nominal_values(scene: Scene) -> dict[str, dict]:
     mfp = mean_free_path_m(sum(pour_counts(scene)) / (scene.section.area_m2 * length), 2 * r)
     return {"pour": pour_values(scene)[0],
             "perturb": perturb_values(scene, r_small, r, length, mfp)[0],
+            **({"preload": preload_values(scene, r_small, r, length)[0]} if scene.preload.stress_pa > 0 else {}),
             "piston": piston_values(scene, r_small, r)[0]}
 
 

@@ -41,7 +41,8 @@ class RunContext:
 
     def liggghts(self, name: str, values: dict, total_steps: int, processes: int,
                  restart_file: str | None = None) -> StageResult:
-        """Run stage ``name`` (pour, perturb, piston or piston_resume) with the variables ``values``;
+        """Run stage ``name`` (pour, perturb, preload, piston or piston_resume) with the variables
+        ``values``, from ``restart_file`` if given (a killed piston stage's, or the preload's);
         a stage that ran has its wall time and steps recorded, a failed one is returned as it is."""
         steps = f"up to {total_steps}" if name == "pour" else str(total_steps)
         self.echo(f"[{name}] {steps} steps of LIGGGHTS on {processes} process(es)")

@@ -12,10 +12,14 @@ packing.json and packing.png written.
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 import numpy as np
 
-from tubedem.engines.stages import perturb_values, piston_dt, pour_values
+import re
+
+from tubedem.engines.stages import PRELOAD_MAX_STRAIN, perturb_values, piston_dt, pour_values, preload_values
+from tubedem.engines.stl import write_piston
 from tubedem.errors import PackingError
 from tubedem.io.dumps import read_dump
 from tubedem.packing.bed import Bed
@@ -150,3 +154,59 @@ def _rdf(bed: Bed) -> dict:
 
 
 RDF_MAX_GRAINS = 5000       # g(r) of a longer bed from the slab about its middle holding this many
+
+
+_HELD_RE = re.compile(r"^tubedem: preload held, piston force (\S+) N \(block average\), piston travel (\S+) m", re.M)
+_PRESSED_RE = re.compile(r"^tubedem: piston stage ends at step (\d+) with piston force (\S+) N", re.M)
+
+
+def preload(ctx: RunContext, bed: BedResult) -> BedResult:
+    """The bed pressed to preload.stress_pa by a frictionless piston between frictionless walls (the
+    grains keep their friction) and held still for preload.settle_s. The piston stage starts from the
+    stage's restart file (the contacts' tangential springs with it; packing.data is the pressed bed
+    too, without them), its piston on the pressed face; phi0 and the bed length are the pressed bed's,
+    preload_stress_pa the block-averaged piston stress at the end of the hold (the bed as built:
+    before_preload.data)."""
+    s, packing = ctx.scene, ctx.dir.path / "packing"
+    (packing / "packing.data").replace(packing / "before_preload.data")
+    values, steps = preload_values(s, float(bed.radius_m.min()), float(bed.radius_m.max()), bed.lid_z_m)
+    values["data"] = "packing/before_preload.data"
+    write_piston(ctx.dir.path / values["piston_stl"], bed.lid_z_m, s.section.half_extent_m)
+    ctx.liggghts("preload", values, steps, bed.processes).checked()
+    text = (ctx.dir.path / "logs" / "log.preload").read_text(encoding="utf-8", errors="replace")
+    pressed = _PRESSED_RE.search(text)
+    force = float(pressed.group(2)) if pressed else float("nan")
+    if not force > values["target_force"]:          # the press never came within PRELOAD_REACHED of it
+        raise PackingError(f"scene key preload.stress_pa = {s.preload.stress_pa:g}: the piston pressed "
+                           f"{100 * PRELOAD_MAX_STRAIN:g}% of the bed and carried {force / s.section.area_m2:.3g} Pa; "
+                           f"allowed: a smaller preload.stress_pa")
+    held = _HELD_RE.search(text)
+    if held is None:
+        raise PackingError(f"stage preload: its log {ctx.dir.path / 'logs' / 'log.preload'} does not say where the "
+                           f"piston stopped")
+    force, face = float(held.group(1)), bed.lid_z_m - float(held.group(2))     # the settled bed's, after the hold
+    f = read_dump(packing / "preloaded.dump")[-1]
+    ctx.check_frame(f, "preload", bed.n_particles)
+    pressed_bed = Bed.from_frame(f, s.section, face, s.packing.method)
+    pressed_bed.write_data(packing / "packing.data", s.material.density_kg_m3)
+    phi = float(np.sum(4.0 / 3.0 * np.pi * np.asarray(f["radius"], float) ** 3) / (s.section.area_m2 * face))
+    ov = max_overlap_over_radius(pressed_bed.x, pressed_bed.y, pressed_bed.z, pressed_bed.radii_m)
+    stats = bed.stats | {"phi0": phi, "bed_length_m": face, "phi0_before_preload": bed.stats["phi0"],
+                         "bed_length_before_preload_m": bed.lid_z_m, "preload_stress_pa": force / s.section.area_m2,
+                         "preload_stroke_m": bed.lid_z_m - face, "max_overlap_over_radius": ov,
+                         "preload_rms_speed_m_s": float(np.sqrt(np.mean(f["vx"] ** 2 + f["vy"] ** 2 + f["vz"] ** 2))),
+                         # the top grains' overlap with the face: > 0 where the piston stage's piston starts
+                         "preload_face_overlap_over_radius": float(np.max((pressed_bed.z + pressed_bed.radii_m - face)
+                                                                          / pressed_bed.radii_m))}
+    ctx.echo(f"[preload] pressed to {force / s.section.area_m2:.4g} Pa over {1e3 * (bed.lid_z_m - face):.3g} mm: "
+             f"phi0 = {phi:.4f}, max overlap {100 * ov:.2g}% of r")
+    _write_preload_json(packing, stats)
+    return replace(bed, lid_z_m=face, solid_fraction=phi, stats=stats, restart_file="packing/preloaded.restart")
+
+
+def _write_preload_json(packing, stats: dict) -> None:
+    import json
+
+    keys = ("phi0_before_preload", "bed_length_before_preload_m", "preload_stress_pa", "preload_stroke_m", "phi0",
+            "bed_length_m", "max_overlap_over_radius", "preload_rms_speed_m_s", "preload_face_overlap_over_radius")
+    (packing / "preload.json").write_text(json.dumps({k: stats[k] for k in keys}, indent=1) + "\n")

@@ -21,7 +21,7 @@ from tubedem.run.context import RunContext, processes_for
 from tubedem.run.location import claimed
 from tubedem.run.probe import step_halving_replay
 from tubedem.run.measure import Measurements
-from tubedem.run.packing_stages import generate, perturb, pour
+from tubedem.run.packing_stages import generate, perturb, pour, preload
 from tubedem.run.piston import piston
 from tubedem.run.results import BedResult, PistonResult
 from tubedem.run.rundir import RunDir
@@ -92,13 +92,14 @@ class Run:
                                   f"{count}; allowed: the process count of the run (numerics.processes)")
 
     def packing(self) -> BedResult:
-        """The bed at phi0, poured and shrunk or generated, then perturbed."""
+        """The bed at phi0, poured and shrunk or generated, then perturbed, then any preload."""
         if self.scene.packing.method == "pour":
             poured, processes, dt_pour = pour(self.ctx)
             bed = poured.shrunk_to(self.scene.bed.solid_fraction)
         else:
             (bed, processes), dt_pour = generate(self.ctx), None
-        return perturb(self.ctx, bed, processes, dt_pour)
+        bed = perturb(self.ctx, bed, processes, dt_pour)
+        return preload(self.ctx, bed) if self.scene.preload.stress_pa > 0 else bed
 
     def measure(self, bed: BedResult, result: PistonResult) -> dict:
         """The measurements of the piston stage (run/measure.py): summary.json and the plots; FAILED

@@ -45,7 +45,8 @@ def piston(ctx: RunContext, bed: BedResult, start: Restart | None = None) -> Pis
     else:
         # the mesh is not in a restart file: the face where it was at the start step
         write_piston(out / stl, bed.lid_z_m - s.piston.speed_m_s * step * bed.dt_s, s.section.half_extent_m)
-        result = ctx.liggghts(name, values, steps - step, bed.processes, None if start is None else start.file)
+        restart = start.file if start is not None else bed.restart_file     # a killed stage's, or the preload's
+        result = ctx.liggghts(name, values, steps - step, bed.processes, restart)
     error = None
     if not result.ok:
         if start is not None and "read_restart" in result.error:        # LIGGGHTS could not read it

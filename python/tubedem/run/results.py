@@ -26,6 +26,7 @@ class BedResult:
     dt_pour_s: float | None         # the pour's step (None: a Python generator built the bed), s
     processes: int                  # MPI processes of the LIGGGHTS stages
     stats: dict = field(default_factory=dict)   # the packing entries of summary.json
+    restart_file: str | None = None  # a preloaded bed: the preload stage's restart file, relative to the run
 
 
 @dataclass

@@ -41,7 +41,8 @@ OWN_FILES = {
          "study_*.json", ".*.tmp", "restart_forced_liggghts_*.data"),     # the last: LIGGGHTS on SIGTERM
     "inputs": ("in.*", "inc.*", "scene.toml", "*.stl", "run_*.sh"),
     "logs": ("log.*", "screen.*", "stderr.*"),
-    "packing": ("*.dump", "*.data", "packing.json", "packing.png", "state.json", ".*.tmp"),
+    "packing": ("*.dump", "*.data", "packing.json", "packing.png", "state.json", "preload.json", "preloaded.restart",
+                ".*.tmp"),
     "dumps": ("dump.*.txt", "dump.*.bin", "columns.txt"),
     "vtk": ("*.vtk",),
     "restart": ("piston.*.restart",),
