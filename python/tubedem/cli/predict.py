@@ -19,9 +19,10 @@ def add_predict_parser(sub):
     p.add_argument("--law", required=True, metavar="FILE", help="compaction_law.json of `tubedem law` (the same beads)")
     p.add_argument("--calibration", metavar="RUN_DIR",
                    help="a run whose summary gives K and mu_mobilised (default: the run's own loaded slices)")
-    p.add_argument("--preload-pa", type=float, default=1e5,
-                   help="pressure at which S0, hence a0 and the Mach numbers, are taken (Pa, default 1e5); "
-                        "the dimensional prediction does not depend on it")
+    p.add_argument("--preload-pa", type=float, default=None,
+                   help="a bed at zero load: the pressure at which S0, hence a0 and the Mach numbers, are taken "
+                        "(Pa, default 1e5); the dimensional prediction does not depend on it. A preloaded bed "
+                        "(preload.stress_pa) has its own")
     p.add_argument("--cells", type=int, default=1500, help="mass cells of the solver, 100..100000 (default 1500)")
     p.add_argument("--out", default="predict.json", help="the full comparison (default predict.json)")
     p.add_argument("--plot", metavar="FILE", help="stress profiles, front amplitude and position, side by side")
@@ -36,7 +37,7 @@ def cmd_predict(args) -> dict:
 
     if not 100 <= args.cells <= 100000:
         raise UserInputError(f"--cells {args.cells}: allowed: 100 to 100000")
-    if not (math.isfinite(args.preload_pa) and args.preload_pa > 0):
+    if args.preload_pa is not None and not (math.isfinite(args.preload_pa) and args.preload_pa > 0):
         raise UserInputError(f"--preload-pa {args.preload_pa}: allowed: a pressure > 0")
     out_dir = Path(args.out).resolve().parent
     if not out_dir.is_dir():                    # before the solve, not after it

@@ -27,6 +27,7 @@ from tubedem.theory.compaction import Scaling, TabulatedLaw
 
 __all__ = ["Calibration", "calibrate", "leading_front", "predict", "loaded_ratios"]
 
+DEFAULT_PRELOAD_PA = 1e5    # a bed at zero load: the pressure at which S0, a0 and the Mach numbers are taken
 LOADED_FRACTION = 0.1       # slices carrying at least this share of a frame's largest axial stress
 FRONT_FRACTION = 0.5        # the front: where the stress falls to this share of its amplitude
 FRONT_WINDOW_D = 5.0        # the amplitude: the largest stress within this many diameters behind the foot
@@ -92,22 +93,37 @@ def _monotone(p, phi):
     return np.array(keep_p), np.array(keep_f)
 
 
-def calibrate(summary: dict, profiles, law_table: tuple[np.ndarray, np.ndarray], *, preload_pa: float = 1e5,
+def calibrate(summary: dict, profiles, law_table: tuple[np.ndarray, np.ndarray], *, preload_pa: float | None = None,
               calibration: dict | None = None) -> tuple[Calibration, TabulatedLaw]:
     """The continuum problem of a DEM run (module docstring); ``law_table`` is (p_pa, phi) from
-    :func:`tubedem.study.law.read_law_table`, ``calibration`` a quasi-static run's summary.json."""
+    :func:`tubedem.study.law.read_law_table`, ``calibration`` a quasi-static run's summary.json.
+
+    A bed at zero load (no ``preload_stress_pa`` in the summary) has no sound speed: S0 is taken at
+    ``preload_pa`` (default DEFAULT_PRELOAD_PA). A preloaded bed (the [preload] stage) starts at its
+    preload with a sound speed of its own: the law is its rows from the first measured one on (the
+    law of a bed pressed the same way, whose first state is the pressed bed's), S0 its slope there,
+    and pressures are measured from it; ``preload_pa`` is then refused."""
+    preloaded = bool(summary.get("preload_stress_pa"))
+    if preloaded and preload_pa is not None:
+        raise UserInputError("--preload-pa: the run's bed was preloaded (preload.stress_pa), so its own initial state "
+                             "gives the sound speed; allowed: no --preload-pa")
+    preload_pa = DEFAULT_PRELOAD_PA if preload_pa is None else preload_pa
     if not preload_pa > 0:
         raise UserInputError(f"--preload-pa {preload_pa:g}: allowed: a pressure > 0 within the measured law")
-    p, phi = _monotone(*law_table)
+    table = law_table if not preloaded else (law_table[0][1:], law_table[1][1:])   # not the row read_law_table puts at 0 Pa
+    p, phi = _monotone(*table)
     if len(p) < 3:
         raise UserInputError("compaction law: fewer than 3 rising rows; allowed: a law of `tubedem law`")
-    if not p[1] <= preload_pa <= p[-1]:
-        raise UserInputError(f"--preload-pa {preload_pa:g}: outside the measured law ({p[1]:.3g} to {p[-1]:.3g} Pa)")
-    # S0 at the preload: the secant over the table's rows around it
-    j = int(np.clip(np.searchsorted(p, preload_pa), 1, len(p) - 1))
-    dphi_dp = (phi[j] - phi[j - 1]) / (p[j] - p[j - 1])
     phi0 = float(phi[0])
-    s0 = dphi_dp / phi0
+    if preloaded:
+        preload_pa = float(p[0])
+        s0 = None                                        # TabulatedLaw's own slope at its first row
+    else:
+        if not p[1] <= preload_pa <= p[-1]:
+            raise UserInputError(f"--preload-pa {preload_pa:g}: outside the measured law ({p[1]:.3g} to {p[-1]:.3g} Pa)")
+        # S0 at the preload: the secant over the table's rows around it
+        j = int(np.clip(np.searchsorted(p, preload_pa), 1, len(p) - 1))
+        s0 = (phi[j] - phi[j - 1]) / (p[j] - p[j - 1]) / phi0
     if calibration is not None:
         K, mu_mob = float(calibration["K"]), float(calibration["mu_mobilised"])
         source = "calibration run"
@@ -118,6 +134,7 @@ def calibrate(summary: dict, profiles, law_table: tuple[np.ndarray, np.ndarray],
         raise UserInputError(f"K = {K:g}, mu_mob = {mu_mob:g}: the wall carries no friction; allowed: a run with "
                              f"wall friction")
     law = TabulatedLaw(p, phi, S0_per_pa=s0)
+    s0 = law.S0_per_pa
     sc = Scaling.from_bed(law, float(summary["density_kg_m3"]), float(summary["delta_m"]), mu_mob / phi0, K)
     u = float(summary["piston_speed_m_s"])
     cal = Calibration(phi0=phi0, rho0_kg_m3=sc.rho0_kg_m3, K=K, mu_mobilised=mu_mob, kappa=sc.kappa, mu=sc.mu,
@@ -158,6 +175,10 @@ def predict(summary: dict, profiles, cal: Calibration, law: TabulatedLaw, *, n_c
     z = np.asarray(profiles.z_m, float)
     zp = piston_face_of_run(step, summary)
     sig_dem = np.asarray(profiles.sigma_zz_pa, float)
+    if summary.get("preload_stress_pa"):
+        # a preloaded bed: the stress the piston stage added, slice by slice (the continuum measures
+        # its pressures from the preload); the lab-fixed slices hold the same grains until the front arrives
+        sig_dem = sig_dem - np.nan_to_num(sig_dem[int(np.argmin(step))])
     d = float(summary["particle_diameter_m"])
     frames = np.nonzero(t_dem > 0)[0]
     if frames.size < 2:
@@ -167,13 +188,15 @@ def predict(summary: dict, profiles, cal: Calibration, law: TabulatedLaw, *, n_c
                        output_times=t_dem[frames] / cal.time_s)
     dim = sol.dimensional(cal.scaling)
     rows = []
+    v_dem = -np.asarray(profiles.vz_m_s, float) if "vz_m_s" in profiles.columns else np.full_like(sig_dem, np.nan)
     for i, k in enumerate(frames):
         s = zp[k] - z[::-1]                              # distance ahead of the piston, increasing
-        dem = sig_dem[k][::-1]
+        dem, u_dem = sig_dem[k][::-1], v_dem[k][::-1]
         inside = s > 0.0                                 # slice centres below the piston face
-        s, dem = s[inside], dem[inside]
+        s, dem, u_dem = s[inside], dem[inside], u_dem[inside]
         x = 0.5 * (dim["x_m"][i][1:] + dim["x_m"][i][:-1]) - cal.piston_speed_m_s * t_dem[k]
         cont = np.interp(s, x, dim["sigma_pa"][i], left=np.nan, right=0.0)
+        u_cont = np.interp(s, dim["x_m"][i] - cal.piston_speed_m_s * t_dem[k], dim["u_m_s"][i], left=np.nan, right=0.0)
         top = float(np.nanmax(dem)) if np.any(np.isfinite(dem)) else 0.0
         floor = LOADED_FRACTION * top
         f_dem = leading_front(s, dem, FRONT_WINDOW_D * d, floor)
@@ -185,7 +208,8 @@ def predict(summary: dict, profiles, cal: Calibration, law: TabulatedLaw, *, n_c
                      "front_dem_m": f_dem[0], "amplitude_dem_pa": f_dem[1],
                      "front_continuum_m": f_con[0], "amplitude_continuum_pa": f_con[1],
                      "profile_rms_over_dem_max": rms,
-                     "profile": {"s_m": s.tolist(), "dem_pa": dem.tolist(), "continuum_pa": cont.tolist()}})
+                     "profile": {"s_m": s.tolist(), "dem_pa": dem.tolist(), "continuum_pa": cont.tolist(),
+                                 "dem_u_m_s": u_dem.tolist(), "continuum_u_m_s": u_cont.tolist()}})
     # the tracked shock of the solver itself, dimensional: travel from the piston's start, amplitude
     hist = {"time_s": (sol.hist_t * cal.time_s).tolist(),
             "shock_x_m": (sol.hist_shock_h * cal.friction_length_m).tolist(),

@@ -1,0 +1,287 @@
+#!/usr/bin/env python3
+"""The regime diagram of Hill & Kapila section 4.3: DEM against the continuum calibrated on it, speed by speed.
+
+A bed with a sound speed: bench/scenes/regime_preloaded.toml (glass beads at 63 GPa, relaxation-packed,
+100 mm in a 10 mm tube, pressed to 0.1 MPa between frictionless walls by the [preload] stage), pushed
+with wall friction mu_w = 0.3 at --speeds, --seeds packing seeds each. Its compaction law comes from
+bench/scenes/law_preloaded.toml (the same bed, pressed the same way, then slowly to 15 MPa between
+frictionless walls). Every run is held against the full continuum equations calibrated on it
+(`tubedem theory predict`: the law, the run's own K and mu_mob, a0 of the pressed bed), and
+tubedem.study.regime measures, by one rule on both sides: the leading front's late speed over a0
+(M_lead), its amplitude and its decay in t~ = a0 t/l_f, and the wall's temperature rise. The critical
+piston Mach number is the kink of M_lead(M_p), from the DEM and from the continuum, beside Hill &
+Kapila's (phi1 - phi0)/phi1 from the DEM's phi0 and phi1.
+
+The same sweep on the bed at zero load (bench/scenes/regime.toml, the law of hugoniot_law.toml) shows
+what a sonic vacuum does, with its Mach numbers at a 0.1 MPa and a 1 MPa reference.
+
+Writes bench/REGIME.md, bench/regime.json and bench/figures/regime.png.
+
+Usage: .venv/bin/python bench/regime_bench.py [--seeds 5] [--jobs 1] [--speeds 0.5,1,2,4,8,16] [--no-zero-load]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "python"))
+
+import tubedem  # noqa: E402
+from tubedem.study.law import measure_law, read_law_table, write_law  # noqa: E402
+from tubedem.study.predict import calibrate, predict  # noqa: E402
+from tubedem.study.regime import FLOOR_OF_PRELOAD, run_regime, summarise  # noqa: E402
+from tubedem.study.sweep import Sweep, plan  # noqa: E402
+
+SCENE = ROOT / "bench" / "scenes" / "regime_preloaded.toml"
+LAW_SCENE = ROOT / "bench" / "scenes" / "law_preloaded.toml"
+ZERO_SCENE = ROOT / "bench" / "scenes" / "regime.toml"
+ZERO_LAW = ROOT / "results" / "hugoniot_law"          # bench/hugoniot_bench.py's law runs of the same bed
+SPEEDS = (0.5, 1.0, 2.0, 4.0, 8.0, 16.0)
+ZERO_SPEEDS = (1.25, 2.5, 5.0, 10.0, 15.0, 20.0)
+LAW_SEEDS = 3
+CELLS = 1500
+STROKE_TIME_S = 4.5e-4      # 1.5 crossings of the 100 mm bed at its 340 m/s
+
+
+def log(msg):
+    print(msg, file=sys.stderr)
+
+
+def stroke_m(u: float) -> float:
+    """The stroke of a run at u m/s: as long as the front takes to cross the bed at about 1.5 a0, or
+    until the piston carries its 30 MPa (which ends the fast runs sooner), so that the frames fall
+    where the front is in the bed."""
+    return u * (STROKE_TIME_S if u <= 4.0 else STROKE_TIME_S * 4.0 / u)
+
+
+def sweep(scene, speeds, seeds, out, jobs, strokes=False):
+    t0 = time.perf_counter()
+    points = [p for u in speeds for p in plan(scene, {"piston.speed_m_s": [u], **(
+        {"piston.stroke_m": [stroke_m(u)]} if strokes else {})}, seeds)]
+    done = Sweep(points, out).run(jobs=jobs, echo=log)
+    runs = [tubedem.open_run(out / "runs" / p.label) for p in done if p.status in ("done", "skipped")]
+    left = [{"label": p.label, "status": p.status, "error": p.error} for p in done if p.status not in ("done", "skipped")]
+    return runs, left, time.perf_counter() - t0
+
+
+def regime_of(runs, law_path, preload_pa=None):
+    table = read_law_table(law_path)
+    out, hist = [], []
+    for r in runs:
+        cal, law = calibrate(r.summary, r.profiles, table, preload_pa=preload_pa)
+        pred = predict(r.summary, r.profiles, cal, law, n_cells=CELLS)
+        rr, h = run_regime(pred, r.profiles, r.summary)
+        out.append(rr)
+        hist.append({"run": r.path.name, "piston_speed_m_s": rr.piston_speed_m_s, "history": h,
+                     "calibration": pred["calibration"]})
+    return out, hist
+
+
+def amplitude_table(hist, speeds):
+    """Amplitude against the front's distance from the piston's start at three speeds: DEM (seed mean
+    and sd on a common grid) and continuum (seed mean); the largest difference over the seed sd."""
+    rows = []
+    for u in speeds:
+        hs = [h["history"] for h in hist if h["piston_speed_m_s"] == u]
+        if len(hs) < 2:
+            continue
+        top = min(np.nanmax(h["x_dem_m"]) for h in hs)
+        grid = np.linspace(0.2 * top, top, 8)
+
+        def on_grid(h, side):
+            x, a = np.asarray(h[f"x_{side}_m"]), np.asarray(h[f"a_{side}_pa"])
+            ok = np.isfinite(x)
+            x, a = x[ok], a[ok]
+            k = np.argsort(x)
+            return np.interp(grid, x[k], a[k], left=np.nan, right=np.nan)
+
+        dem = np.array([on_grid(h, "dem") for h in hs])
+        con = np.array([on_grid(h, "continuum") for h in hs])
+        dm, ds, cm = np.nanmean(dem, 0), np.nanstd(dem, 0, ddof=1), np.nanmean(con, 0)
+        ratio = np.abs(cm - dm) / ds
+        k = int(np.nanargmax(ratio))
+        rows.append({"piston_speed_m_s": u, "distance_m": grid.tolist(), "dem_pa": dm.tolist(), "dem_sd_pa": ds.tolist(),
+                     "continuum_pa": cm.tolist(), "largest_diff_over_sd": float(ratio[k]),
+                     "at_distance_m": float(grid[k]), "diff_at_pa": float(cm[k] - dm[k])})
+    return rows
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", type=int, default=5)
+    ap.add_argument("--jobs", type=int, default=1)
+    ap.add_argument("--speeds", default=",".join(f"{u:g}" for u in SPEEDS))
+    ap.add_argument("--no-zero-load", action="store_true", help="leave out the sweep on the bed at zero load")
+    args = ap.parse_args()
+    speeds = [float(x) for x in args.speeds.split(",")]
+    res = ROOT / "results"
+    wall = {}
+    law_runs, law_left, wall["law"] = sweep(LAW_SCENE, [0.5], LAW_SEEDS, res / "law_preloaded", args.jobs)
+    if not law_runs:
+        raise SystemExit(f"regime_bench: no law run finished ({law_left})")
+    law_path = write_law(measure_law(law_runs), res / "law_preloaded" / "compaction_law.json")
+    runs, left, wall["regime"] = sweep(SCENE, speeds, args.seeds, res / "regime_preloaded", args.jobs, strokes=True)
+    rr, hist = regime_of(runs, law_path)
+    summary = summarise(rr)
+    pre = [float(r.summary["preload_stress_pa"]) for r in runs]
+    three = [speeds[0], speeds[len(speeds) // 2], speeds[-1]]
+    out = {"preloaded": summary, "left_out": left, "runs": [r.as_dict() for r in rr], "histories": hist,
+           "amplitude_table": amplitude_table(hist, three),
+           "preload_stress_pa": [float(np.mean(pre)), float(np.std(pre, ddof=1)) if len(pre) > 1 else 0.0],
+           "preload_phi0": [float(np.mean([r.summary["phi0"] for r in runs])), float(np.std([r.summary["phi0"] for r in runs], ddof=1))],
+           "law_runs": len(law_runs), "sweep_wall_s": wall, "floor_of_preload": FLOOR_OF_PRELOAD}
+    if not args.no_zero_load:
+        zruns, zleft, wall["zero_load"] = sweep(ZERO_SCENE, ZERO_SPEEDS, args.seeds, res / "regime", args.jobs)
+        zlaw = res / "regime" / "compaction_law.json"
+        zl = [tubedem.open_run(p) for p in sorted((ZERO_LAW / "runs").glob("*")) if (p / "summary.json").is_file()]
+        write_law(measure_law(zl), zlaw)
+        out["zero_load"] = {}
+        for ref in (1e5, 1e6):
+            zr, _ = regime_of(zruns, zlaw, preload_pa=ref)
+            out["zero_load"][f"{ref:g}"] = {"summary": summarise(zr), "runs": [r.as_dict() for r in zr]}
+        out["zero_load_left_out"] = zleft
+    (ROOT / "bench" / "regime.json").write_text(json.dumps(out, indent=1, default=_finite) + "\n")
+    figure(out)
+    report(out, args.seeds)
+    return 0
+
+
+def _finite(v):
+    return None if isinstance(v, float) and not math.isfinite(v) else v
+
+
+def _pm(m, s, fmt="{:.3g}"):
+    if m is None or not math.isfinite(m):
+        return "-"
+    return fmt.format(m) + ("" if s is None or not math.isfinite(s) else " ± " + fmt.format(s))
+
+
+def figure(out):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    s = out["preloaded"]
+    rows = s["speeds"]
+    m = np.array([r["mach_piston"] for r in rows])
+    fig, (a, b, c) = plt.subplots(1, 3, figsize=(15, 4.4))
+    a.errorbar(m, [r["mach_lead_dem"] for r in rows], [r["mach_lead_dem_sd"] for r in rows], fmt="o", label="DEM")
+    a.plot(m, [r["mach_lead_continuum"] for r in rows], "s--", label="continuum")
+    mm = np.geomspace(m.min() / 1.5, m.max() * 1.5, 100)
+    for key, style, name in (("critical_dem", "C0-", "DEM"), ("critical_hill_kapila", "k:", "Hill & Kapila")):
+        mc = s[key]["mach_crit"]
+        if mc and math.isfinite(mc):
+            a.plot(mm, np.maximum(1.0, mm / mc), style, lw=1, label=f"max(1, M_p/M_crit), {name} M_crit = {mc:.3g}")
+    a.set_xscale("log")
+    a.set_xlabel("piston Mach number M_p = u_p/a0")
+    a.set_ylabel("leading front speed / a0, late")
+    a.legend(fontsize=7)
+    b.errorbar(m, np.array([r["amplitude_late_dem_pa"] for r in rows]) / 1e6,
+               np.array([r["amplitude_late_dem_pa_sd"] for r in rows]) / 1e6, fmt="o", label="DEM")
+    b.plot(m, np.array([r["amplitude_late_continuum_pa"] for r in rows]) / 1e6, "s--", label="continuum")
+    b.set_xscale("log")
+    b.set_yscale("log")
+    b.set_xlabel("M_p")
+    b.set_ylabel("leading-front amplitude, late frames (MPa)")
+    b.legend(fontsize=8)
+    for k, row in enumerate(out["amplitude_table"]):
+        x = np.array(row["distance_m"]) * 1e3
+        c.errorbar(x, np.array(row["dem_pa"]) / 1e6, np.array(row["dem_sd_pa"]) / 1e6, fmt="o", color=f"C{k}",
+                   label=f"DEM {row['piston_speed_m_s']:g} m/s")
+        c.plot(x, np.array(row["continuum_pa"]) / 1e6, "--", color=f"C{k}", label="continuum")
+    c.set_yscale("log")
+    c.set_xlabel("front distance from the piston's start (mm)")
+    c.set_ylabel("leading-front amplitude (MPa)")
+    c.legend(fontsize=7)
+    fig.suptitle("Hill & Kapila section 4.3 on a bed pressed to 0.1 MPa, mu_w = 0.3: DEM against the calibrated continuum")
+    fig.tight_layout()
+    (ROOT / "bench" / "figures").mkdir(exist_ok=True)
+    fig.savefig(ROOT / "bench" / "figures" / "regime.png", dpi=110)
+
+
+def report(out, seeds):
+    s = out["preloaded"]
+    rows = s["speeds"]
+    dem, con, hk = s["critical_dem"], s["critical_continuum"], s["critical_hill_kapila"]
+    a0 = np.mean([r["sound_speed_m_s"] for r in rows])
+    pre = out["preload_stress_pa"]
+    lines = ["# The regime of the leading shock under wall friction (Hill & Kapila section 4.3)", "",
+             "Written by `bench/regime_bench.py` from the current inputs. "
+             f"{seeds} packing seeds a speed; mean ± seed sd. See docs/theory.md 2.9 for the rules.", "",
+             "## The bed and its Mach number", "",
+             f"- bench/scenes/regime_preloaded.toml: pressed to {pre[0] / 1e3:.1f} ± {pre[1] / 1e3:.2f} kPa "
+             f"(phi0 = {out['preload_phi0'][0]:.4f} ± {out['preload_phi0'][1]:.4f}) between frictionless walls, then "
+             "pushed with mu_w = 0.3.",
+             f"- Its sound speed a0 = sqrt(kappa/(rho0 S0)) at the preload, from its own law (law_preloaded.toml, "
+             f"{out['law_runs']} seeds) and K of each run: {a0:.0f} m/s. M_p = u_p/a0.",
+             "- A bed at zero load has none (a sonic vacuum): see the last section.", "",
+             "## The critical piston Mach number", "",
+             "| from | M_crit | 16-84% (bootstrap over seeds) | u_crit (m/s) |", "|---|---|---|---|",
+             f"| DEM: kink of M_lead(M_p) | {dem['mach_crit']:.4g} | {dem['interval_16_84'][0]:.4g} - "
+             f"{dem['interval_16_84'][1]:.4g} | {dem['mach_crit'] * a0:.3g} |",
+             f"| continuum, same rule | {con['mach_crit']:.4g} | {con['interval_16_84'][0]:.4g} - "
+             f"{con['interval_16_84'][1]:.4g} | {con['mach_crit'] * a0:.3g} |",
+             f"| Hill & Kapila (phi1 - phi0)/phi1, phi0 = {hk['phi0']:.4f}, phi1 = {hk['phi1']:.4f} | "
+             f"{hk['mach_crit']:.4g} | - | {hk['mach_crit'] * a0:.3g} |", "",
+             f"DEM over Hill & Kapila: {s['dem_over_hill_kapila']:.3g}.", "",
+             "## Speed by speed", "",
+             "| u_p (m/s) | M_p | t~ at the end | M_lead DEM | M_lead continuum | late amplitude DEM (MPa) | "
+             "continuum (MPa) | decay rate DEM | continuum | phi behind |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['piston_speed_m_s']:g} | {r['mach_piston']:.4f} | {r['scaled_time_end']:.2f} | "
+                     f"{_pm(r['mach_lead_dem'], r['mach_lead_dem_sd'])} | {_pm(r['mach_lead_continuum'], r['mach_lead_continuum_sd'])} | "
+                     f"{_pm(r['amplitude_late_dem_pa'] / 1e6, r['amplitude_late_dem_pa_sd'] / 1e6)} | "
+                     f"{_pm(r['amplitude_late_continuum_pa'] / 1e6, r['amplitude_late_continuum_pa_sd'] / 1e6)} | "
+                     f"{_pm(r['decay_rate_dem'], r['decay_rate_dem_sd'])} | {_pm(r['decay_rate_continuum'], r['decay_rate_continuum_sd'])} | "
+                     f"{_pm(r['phi_behind'], r['phi_behind_sd'], '{:.4f}')} |")
+    mc = hk["mach_crit"]
+    lines += ["", "## The decay of the leading shock below M_crit", "",
+              "| u_p (m/s) | M_fw = M_p/M_crit | DEM | continuum (full equations) | full equations, weak field | inertialess |",
+              "|---|---|---|---|---|---|"]
+    for r in rows:
+        if math.isfinite(mc) and r["mach_piston"] < mc:
+            mfw = r["mach_piston"] / mc
+            lines.append(f"| {r['piston_speed_m_s']:g} | {mfw:.3f} | {_pm(r['decay_rate_dem'], r['decay_rate_dem_sd'])} | "
+                         f"{_pm(r['decay_rate_continuum'], r['decay_rate_continuum_sd'])} | 0.5 | {1 - mfw:.3f} |")
+    lines += ["", "## Amplitude against distance, three speeds", "",
+              "| u_p (m/s) | largest abs(continuum - DEM) over the DEM's seed sd | at distance (mm) | continuum - DEM there (MPa) |",
+              "|---|---|---|---|"]
+    for t in out["amplitude_table"]:
+        lines.append(f"| {t['piston_speed_m_s']:g} | {t['largest_diff_over_sd']:.3g} | {1e3 * t['at_distance_m']:.1f} | "
+                     f"{t['diff_at_pa'] / 1e6:.3g} |")
+    lines += ["", "## Wall heating after the stroke (AISI 304 wall, b_w = 8050; largest over the slices)", "",
+              "| u_p (m/s) | rise DEM (K) | rise continuum (K) | flux DEM (W/m^2) | flux continuum (W/m^2) | "
+              "time to 247 C from 20 C at that flux, DEM (s) | continuum (s) |", "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['piston_speed_m_s']:g} | {_pm(r['wall_rise_dem_k'], r['wall_rise_dem_k_sd'])} | "
+                     f"{_pm(r['wall_rise_continuum_k'], r['wall_rise_continuum_k_sd'])} | {_pm(r['wall_flux_dem_w_m2'], None)} | "
+                     f"{_pm(r['wall_flux_continuum_w_m2'], None)} | {_pm(r['melt_time_dem_s'], None)} | "
+                     f"{_pm(r['melt_time_continuum_s'], None)} |")
+    lines += ["", "The time to melt holds the last frame's largest flux from the start (an extrapolation: "
+              "the stroke ends long before).", ""]
+    if "zero_load" in out:
+        lines += ["## The bed at zero load: a sonic vacuum", "",
+                  "bench/scenes/regime.toml, the same bed unpressed. Mach numbers at two reference pressures:", "",
+                  "| reference | u_p (m/s) | M_p | M_lead DEM | M_lead continuum |", "|---|---|---|---|---|"]
+        for ref, z in out["zero_load"].items():
+            for r in z["summary"]["speeds"]:
+                lines.append(f"| {float(ref) / 1e6:g} MPa | {r['piston_speed_m_s']:g} | {r['mach_piston']:.4f} | "
+                             f"{_pm(r['mach_lead_dem'], r['mach_lead_dem_sd'])} | "
+                             f"{_pm(r['mach_lead_continuum'], r['mach_lead_continuum_sd'])} |")
+        lines.append("")
+    w = out["sweep_wall_s"]
+    lines += ["Sweep wall time (s, runs this bench started; 0 when reused): " +
+              ", ".join(f"{k} {v:.0f}" for k, v in w.items()), ""]
+    (ROOT / "bench" / "REGIME.md").write_text("\n".join(lines))
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,245 @@
+"""The regime of the leading shock under wall friction, DEM against the continuum, speed by speed.
+
+Hill & Kapila section 4.3: below a critical piston Mach number M_crit = (phi1 - phi0)/phi1 the
+friction wave, which moves at M_fw = M_p phi1/(phi1 - phi0), is slower than sound, and the leading
+shock ahead of it decays to nothing (as e^(-t~/2) in the full equations, e^(-(1 - M_fw) t~) in the
+inertialess model, docs/theory.md 1.7); above it the shock rides on the friction wave and keeps a
+finite strength. For one DEM run and its calibrated continuum solution (:func:`tubedem.study.predict.predict`)
+:func:`run_regime` measures, by one rule in both profiles, the leading front (its half-rise position,
+its amplitude: :func:`tubedem.study.predict.leading_front` with a fixed stress floor), its late
+speed in Mach numbers of the bed ahead (M_lead = U/a0: 1 for a decaying shock that runs at the sound
+speed, M_p/M_crit for a shock riding the friction wave), the decay rate of its amplitude in the
+scaled time t~ = a0 t/l_f, and the wall heating of section 5 from each side. :func:`critical_mach`
+fits M_lead(M_p) over a sweep with the hinge max(1, M_p/M_c), whose kink is the measured M_crit,
+with a bootstrap over the seeds of each speed; :func:`summarise` puts the sweep together. SI units.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from tubedem.errors import UserInputError
+from tubedem.study.predict import FRONT_WINDOW_D, leading_front
+
+__all__ = ["RunRegime", "run_regime", "critical_mach", "summarise", "wall_heating", "FLOOR_OF_PRELOAD"]
+
+FLOOR_OF_PRELOAD = 0.25     # the front's foot: the farthest slice carrying this share of the preload's axial stress
+ZERO_LOAD_FLOOR_PA = 2.5e4  # the same floor on a bed at zero load
+LATE_SHARE = 0.5            # the late front: the last half of the frames in which it is found
+END_CLEARANCE_D = 3.0       # frames from the one whose front comes this many diameters from the end plate on are left out
+MELT_RISE_K = 227.0         # HMX melts at 247 C; a wall at 20 C
+
+
+@dataclass(frozen=True)
+class RunRegime:
+    """One run's leading front and wall heating, DEM and continuum side by side (SI; t~ scaled)."""
+
+    piston_speed_m_s: float
+    mach_piston: float
+    sound_speed_m_s: float
+    scaled_time_end: float          # t~ of the last frame used (before the front nears the end plate)
+    mach_lead_dem: float            # late leading-front speed over a0
+    mach_lead_continuum: float
+    amplitude_late_dem_pa: float    # median front amplitude over the late frames
+    amplitude_late_continuum_pa: float
+    decay_rate_dem: float           # -d ln(amplitude)/dt~ over the frames carrying 2 floors or more
+    decay_rate_continuum: float
+    phi_behind: float               # DEM solid fraction between the piston and the front, last frame
+    phi0: float
+    wall_rise_dem_k: float          # largest wall temperature rise over the slices at the last frame
+    wall_rise_continuum_k: float
+    wall_flux_dem_w_m2: float       # largest flux at the last frame
+    wall_flux_continuum_w_m2: float
+    melt_time_dem_s: float          # to MELT_RISE_K with the last frame's largest flux held (an extrapolation)
+    melt_time_continuum_s: float
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def front_history(pred: dict, floor_pa: float, window_m: float) -> dict:
+    """Per frame of a predict() result: time, the leading front's half-rise position from the
+    piston's start (m) and amplitude (Pa), DEM and continuum, by one rule."""
+    u = float(pred["calibration"]["piston_speed_m_s"])
+    out = {k: [] for k in ("time_s", "x_dem_m", "a_dem_pa", "x_continuum_m", "a_continuum_pa")}
+    for r in pred["frames"]:
+        s = np.asarray(r["profile"]["s_m"], float)
+        out["time_s"].append(float(r["time_s"]))
+        for side, col in (("dem", "dem_pa"), ("continuum", "continuum_pa")):
+            x, a = leading_front(s, np.asarray(r["profile"][col], float), window_m, floor_pa)
+            out[f"x_{side}_m"].append(x + u * float(r["time_s"]) if a > 0 else math.nan)
+            out[f"a_{side}_pa"].append(a)
+    return {k: np.asarray(v, float) for k, v in out.items()}
+
+
+def _late_speed(t, x) -> float:
+    ok = np.isfinite(x)
+    t, x = t[ok], x[ok]
+    if t.size < 4:
+        return math.nan
+    late = slice(int(t.size * (1.0 - LATE_SHARE)), None)
+    return float(np.polyfit(t[late], x[late], 1)[0])
+
+
+def _decay_rate(ts, a, floor_pa) -> float:
+    """-d ln a/dt~ by least squares over the frames whose amplitude is at least two floors."""
+    keep = np.isfinite(a) & (a >= 2.0 * floor_pa)
+    if keep.sum() < 3:
+        return math.nan
+    return float(-np.polyfit(ts[keep], np.log(a[keep]), 1)[0])
+
+
+def wall_heating(pred: dict, profiles, summary: dict, effusivity_si: float) -> dict:
+    """The wall's frictional heating from each side at the DEM's lab-fixed slices: the DEM's measured
+    flux (profiles.wall_heat_flux_w_m2) and the continuum's q = mu phi K Sigma u from its own stress
+    and velocity fields (docs/theory.md 1.8), each through the Duhamel integral of a half-space wall."""
+    from tubedem.geometry import piston_face_of_run
+    from tubedem.theory.analytics import time_to_melt_s, wall_heat_flux_w_m2, wall_temperature_rise_sampled
+
+    cal = pred["calibration"]
+    step = np.asarray(profiles.step)
+    t = step * float(summary["timestep_s"])
+    z = np.asarray(profiles.z_m, float)
+    zp = piston_face_of_run(step, summary)
+    q_dem = np.nan_to_num(np.asarray(profiles.wall_heat_flux_w_m2, float)) \
+        if "wall_heat_flux_w_m2" in profiles.columns else None
+    q_con = np.zeros((t.size, z.size))
+    by_step = {int(r["step"]): r for r in pred["frames"]}
+    for i, k in enumerate(step):
+        r = by_step.get(int(k))
+        if r is None:
+            continue
+        s = np.asarray(r["profile"]["s_m"], float)
+        sig = np.nan_to_num(np.asarray(r["profile"]["continuum_pa"], float))
+        u = np.nan_to_num(np.asarray(r["profile"]["continuum_u_m_s"], float))
+        q = wall_heat_flux_w_m2(cal["mu"], cal["phi0"], cal["K"], sig, np.clip(u, 0.0, None))
+        q_con[i] = np.interp(z, (zp[i] - s)[::-1], q[::-1], left=0.0, right=0.0)
+    order = np.argsort(t)
+    t, out = t[order] - t[order][0], {}
+    for side, q in (("dem", q_dem), ("continuum", q_con)):
+        if q is None:
+            out[side] = None
+            continue
+        q = q[order]
+        rise = np.column_stack([wall_temperature_rise_sampled(t, q[:, j], effusivity_si) for j in range(z.size)])
+        j = int(np.argmax(rise[-1]))
+        flux = float(np.max(q[-1]))
+        out[side] = {"rise_k": float(rise[-1, j]), "z_m": float(z[j]), "flux_w_m2": flux,
+                     "melt_time_s": float(time_to_melt_s(MELT_RISE_K, effusivity_si, flux))}
+    return out
+
+
+def run_regime(pred: dict, profiles, summary: dict, effusivity_si: float = 8050.0) -> tuple[RunRegime, dict]:
+    """The regime numbers of one run (``pred``: its predict() result) and its front history."""
+    cal = pred["calibration"]
+    pre = float(summary.get("preload_stress_pa") or 0.0)
+    floor = FLOOR_OF_PRELOAD * pre if pre > 0 else ZERO_LOAD_FLOOR_PA
+    window = FRONT_WINDOW_D * float(summary["particle_diameter_m"])
+    h = front_history(pred, floor, window)
+    # a front within END_CLEARANCE_D diameters of the end plate is meeting its reflection: not used
+    reach = float(summary["bed_length_m"]) - END_CLEARANCE_D * float(summary["particle_diameter_m"])
+    arrived = np.cumsum(~(np.nan_to_num(h["x_dem_m"], nan=0.0) < reach) | ~(np.nan_to_num(h["x_continuum_m"], nan=0.0) < reach)) > 0
+    h = {k: v[~arrived] for k, v in h.items()}
+    if h["time_s"].size < 4:
+        raise UserInputError("the leading front reaches the end plate within 4 frames; allowed: more output.frames "
+                             "or a longer bed")
+    a0, t_scale = float(cal["sound_speed_m_s"]), float(cal["time_s"])
+    ts = h["time_s"] / t_scale
+    n = ts.size
+    late = slice(int(n * (1.0 - LATE_SHARE)), None)
+    from tubedem.geometry import piston_face_of_run
+
+    k = int(np.argmax(profiles.step))
+    s = float(piston_face_of_run(np.asarray(profiles.step)[k:k + 1], summary)[0]) - np.asarray(profiles.z_m, float)
+    front = h["x_dem_m"][-1] - cal["piston_speed_m_s"] * h["time_s"][-1]
+    behind = (s > 0.5 * window) & (s <= front) if math.isfinite(front) else np.zeros(s.size, bool)
+    phi = np.asarray(profiles.solid_fraction, float)[k]
+    heat = wall_heating(pred, profiles, summary, effusivity_si)
+    dem_heat, con_heat = heat["dem"] or {}, heat["continuum"]
+    nan = math.nan
+    rr = RunRegime(
+        piston_speed_m_s=float(cal["piston_speed_m_s"]), mach_piston=float(cal["mach_piston"]), sound_speed_m_s=a0,
+        scaled_time_end=float(ts[-1]),
+        mach_lead_dem=_late_speed(h["time_s"], h["x_dem_m"]) / a0,
+        mach_lead_continuum=_late_speed(h["time_s"], h["x_continuum_m"]) / a0,
+        amplitude_late_dem_pa=float(np.median(h["a_dem_pa"][late])),
+        amplitude_late_continuum_pa=float(np.median(h["a_continuum_pa"][late])),
+        decay_rate_dem=_decay_rate(ts, h["a_dem_pa"], floor), decay_rate_continuum=_decay_rate(ts, h["a_continuum_pa"], floor),
+        phi_behind=float(np.nanmean(phi[behind])) if behind.any() else nan, phi0=float(cal["phi0"]),
+        wall_rise_dem_k=dem_heat.get("rise_k", nan), wall_rise_continuum_k=con_heat["rise_k"],
+        wall_flux_dem_w_m2=dem_heat.get("flux_w_m2", nan), wall_flux_continuum_w_m2=con_heat["flux_w_m2"],
+        melt_time_dem_s=dem_heat.get("melt_time_s", nan), melt_time_continuum_s=con_heat["melt_time_s"])
+    hist = {k: v.tolist() for k, v in h.items()} | {"scaled_time": ts.tolist(), "floor_pa": floor}
+    return rr, hist
+
+
+def _hinge_fit(m, y) -> float:
+    """M_c of the hinge y = max(1, M/M_c) by least squares over a grid refined twice (y: M_lead)."""
+    m, y = np.asarray(m, float), np.asarray(y, float)
+    ok = np.isfinite(m) & np.isfinite(y)
+    m, y = m[ok], y[ok]
+    if m.size < 3:
+        return math.nan
+    lo, hi = math.log(m.min() / 3.0), math.log(m.max() * 3.0)
+    for _ in range(3):
+        grid = np.exp(np.linspace(lo, hi, 400))
+        sse = [float(np.sum((np.maximum(1.0, m / c) - y) ** 2)) for c in grid]
+        k = int(np.argmin(sse))
+        lo, hi = math.log(grid[max(k - 2, 0)]), math.log(grid[min(k + 2, grid.size - 1)])
+    return float(grid[k])
+
+
+def critical_mach(runs: list[RunRegime], side: str = "dem", n_boot: int = 2000, seed: int = 1) -> dict:
+    """The kink of M_lead(M_p) (:func:`_hinge_fit`) over the runs, and its 16-84% interval from a
+    bootstrap that resamples the seeds of each piston speed. ``side``: 'dem' or 'continuum'."""
+    key = f"mach_lead_{side}"
+    speeds = sorted({r.piston_speed_m_s for r in runs})
+    groups = [[r for r in runs if r.piston_speed_m_s == u] for u in speeds]
+    m = [r.mach_piston for g in groups for r in g]
+    y = [getattr(r, key) for g in groups for r in g]
+    best = _hinge_fit(m, y)
+    rng = np.random.default_rng(seed)
+    boot = []
+    for _ in range(n_boot):
+        mm, yy = [], []
+        for g in groups:
+            for r in (g[i] for i in rng.integers(0, len(g), len(g))):
+                mm.append(r.mach_piston)
+                yy.append(getattr(r, key))
+        boot.append(_hinge_fit(mm, yy))
+    boot = np.asarray(boot)
+    boot = boot[np.isfinite(boot)]
+    lo, hi = (np.percentile(boot, [16, 84]) if boot.size else (math.nan, math.nan))
+    return {"mach_crit": best, "interval_16_84": [float(lo), float(hi)], "bootstrap_samples": int(boot.size)}
+
+
+def summarise(runs: list[RunRegime]) -> dict:
+    """Per piston speed: mean and seed spread of every number; the critical Mach number from the DEM,
+    from the continuum and from Hill & Kapila's (phi1 - phi0)/phi1 with the DEM's phi0 and phi1 (phi1:
+    the solid fraction behind the front, interpolated in log M_p to the DEM's critical value)."""
+    speeds = sorted({r.piston_speed_m_s for r in runs})
+    rows = []
+    for u in speeds:
+        g = [r.as_dict() for r in runs if r.piston_speed_m_s == u]
+        row = {"piston_speed_m_s": u, "seeds": len(g)}
+        for k in g[0]:
+            if k == "piston_speed_m_s":
+                continue
+            v = np.asarray([x[k] for x in g], float)
+            ok = v[np.isfinite(v)]
+            row[k] = float(ok.mean()) if ok.size else math.nan
+            row[f"{k}_sd"] = float(ok.std(ddof=1)) if ok.size > 1 else math.nan
+        rows.append(row)
+    dem, con = critical_mach(runs, "dem"), critical_mach(runs, "continuum")
+    m = np.asarray([r["mach_piston"] for r in rows])
+    phi1 = np.asarray([r["phi_behind"] for r in rows])
+    phi0 = float(np.mean([r.phi0 for r in runs]))
+    at = dem["mach_crit"]
+    phi1_at = float(np.interp(math.log(at), np.log(m), phi1)) if math.isfinite(at) else math.nan
+    hk = (phi1_at - phi0) / phi1_at if math.isfinite(phi1_at) else math.nan
+    return {"speeds": rows, "critical_dem": dem, "critical_continuum": con,
+            "critical_hill_kapila": {"mach_crit": hk, "phi0": phi0, "phi1": phi1_at,
+                                     "rule": "(phi1 - phi0)/phi1, phi1 behind the front at the DEM's M_crit"},
+            "dem_over_hill_kapila": at / hk if math.isfinite(hk) and hk > 0 else math.nan}
