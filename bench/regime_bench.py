@@ -223,14 +223,20 @@ def report(out, seeds):
              f"{out['law_runs']} seeds) and K of each run: {a0:.0f} m/s. M_p = u_p/a0.",
              "- A bed at zero load has none (a sonic vacuum): see the last section.", "",
              "## The critical piston Mach number", "",
-             "| from | M_crit | 16-84% (bootstrap over seeds) | u_crit (m/s) |", "|---|---|---|---|",
-             f"| DEM: kink of M_lead(M_p) | {dem['mach_crit']:.4g} | {dem['interval_16_84'][0]:.4g} - "
-             f"{dem['interval_16_84'][1]:.4g} | {dem['mach_crit'] * a0:.3g} |",
-             f"| continuum, same rule | {con['mach_crit']:.4g} | {con['interval_16_84'][0]:.4g} - "
-             f"{con['interval_16_84'][1]:.4g} | {con['mach_crit'] * a0:.3g} |",
-             f"| Hill & Kapila (phi1 - phi0)/phi1, phi0 = {hk['phi0']:.4f}, phi1 = {hk['phi1']:.4f} | "
-             f"{hk['mach_crit']:.4g} | - | {hk['mach_crit'] * a0:.3g} |", "",
-             f"DEM over Hill & Kapila: {s['dem_over_hill_kapila']:.3g}.", "",
+             "The hinge M_lead = c max(1, M_p/M_crit): c is the decaying front's speed over a0 (the plateau).",
+             "M_crit on a0 is the kink; on the plateau speed c a0 (the front speed of the weakest wave measured) "
+             "it is M_crit/c.", "",
+             "| from | plateau c | M_crit on a0 | 16-84% (bootstrap over seeds) | M_crit on c a0 | 16-84% | u_crit (m/s) |",
+             "|---|---|---|---|---|---|---|",
+             *[f"| {name} | {x['plateau']:.3g} | {x['mach_crit']:.4g} | {x['interval_16_84'][0]:.4g} - "
+               f"{x['interval_16_84'][1]:.4g} | {x['mach_crit_on_plateau_speed']:.4g} | "
+               f"{x['mach_crit_on_plateau_speed_interval_16_84'][0]:.4g} - {x['mach_crit_on_plateau_speed_interval_16_84'][1]:.4g} | "
+               f"{x['mach_crit'] * a0:.3g} |" for name, x in (("DEM: kink of M_lead(M_p)", dem), ("continuum, same rule", con))],
+             f"| Hill & Kapila (phi1 - phi0)/phi1, phi0 = {hk['phi0']:.4f}, phi1 = {hk['phi1']:.4f} | 1 | "
+             f"{hk['mach_crit']:.4g} | - | - | - | {hk['mach_crit'] * a0:.3g} |", "",
+             f"Over Hill & Kapila's: DEM {s['dem_over_hill_kapila']:.3g} on a0, "
+             f"{s['dem_on_plateau_speed_over_hill_kapila']:.3g} on the plateau speed; continuum "
+             f"{s['continuum_over_hill_kapila']:.3g}.", "",
              "## Speed by speed", "",
              "| u_p (m/s) | M_p | t~ at the end | M_lead DEM | M_lead continuum | late amplitude DEM (MPa) | "
              "continuum (MPa) | decay rate DEM | continuum | phi behind |",

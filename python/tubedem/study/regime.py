@@ -10,8 +10,9 @@ its amplitude: :func:`tubedem.study.predict.leading_front` with a fixed stress f
 speed in Mach numbers of the bed ahead (M_lead = U/a0: 1 for a decaying shock that runs at the sound
 speed, M_p/M_crit for a shock riding the friction wave), the decay rate of its amplitude in the
 scaled time t~ = a0 t/l_f, and the wall heating of section 5 from each side. :func:`critical_mach`
-fits M_lead(M_p) over a sweep with the hinge max(1, M_p/M_c), whose kink is the measured M_crit,
-with a bootstrap over the seeds of each speed; :func:`summarise` puts the sweep together. SI units.
+fits M_lead(M_p) over a sweep with the hinge c max(1, M_p/M_c), whose kink is the measured M_crit
+(c: the decaying front's own speed over a0, 1 in the continuum), with a bootstrap over the seeds of
+each speed; :func:`summarise` puts the sweep together. SI units.
 """
 from __future__ import annotations
 
@@ -175,31 +176,36 @@ def run_regime(pred: dict, profiles, summary: dict, effusivity_si: float = 8050.
     return rr, hist
 
 
-def _hinge_fit(m, y) -> float:
-    """M_c of the hinge y = max(1, M/M_c) by least squares over a grid refined twice (y: M_lead)."""
+def _hinge_fit(m, y) -> tuple[float, float]:
+    """(k, c) of the hinge y = c max(1, M/k) by least squares (y: M_lead, M: M_p): c the plateau of
+    the decaying shock's speed over a0 (1 in the continuum), k the kink, the critical Mach number on
+    a0. For each k on a grid in log M refined twice, c is the linear least-squares scale."""
     m, y = np.asarray(m, float), np.asarray(y, float)
     ok = np.isfinite(m) & np.isfinite(y)
     m, y = m[ok], y[ok]
     if m.size < 3:
-        return math.nan
+        return math.nan, math.nan
     lo, hi = math.log(m.min() / 3.0), math.log(m.max() * 3.0)
     for _ in range(3):
         grid = np.exp(np.linspace(lo, hi, 400))
-        sse = [float(np.sum((np.maximum(1.0, m / c) - y) ** 2)) for c in grid]
-        k = int(np.argmin(sse))
-        lo, hi = math.log(grid[max(k - 2, 0)]), math.log(grid[min(k + 2, grid.size - 1)])
-    return float(grid[k])
+        f = np.maximum(1.0, m[None, :] / grid[:, None])
+        c = np.sum(f * y, axis=1) / np.sum(f * f, axis=1)
+        sse = np.sum((c[:, None] * f - y) ** 2, axis=1)
+        j = int(np.argmin(sse))
+        lo, hi = math.log(grid[max(j - 2, 0)]), math.log(grid[min(j + 2, grid.size - 1)])
+    return float(grid[j]), float(c[j])
 
 
 def critical_mach(runs: list[RunRegime], side: str = "dem", n_boot: int = 2000, seed: int = 1) -> dict:
-    """The kink of M_lead(M_p) (:func:`_hinge_fit`) over the runs, and its 16-84% interval from a
+    """The kink of M_lead(M_p) (:func:`_hinge_fit`) over the runs, on a0 and on the decaying front's
+    own speed (the plateau, the "weakest wave measured"), each with its 16-84% interval from a
     bootstrap that resamples the seeds of each piston speed. ``side``: 'dem' or 'continuum'."""
     key = f"mach_lead_{side}"
     speeds = sorted({r.piston_speed_m_s for r in runs})
     groups = [[r for r in runs if r.piston_speed_m_s == u] for u in speeds]
     m = [r.mach_piston for g in groups for r in g]
     y = [getattr(r, key) for g in groups for r in g]
-    best = _hinge_fit(m, y)
+    k, c = _hinge_fit(m, y)
     rng = np.random.default_rng(seed)
     boot = []
     for _ in range(n_boot):
@@ -209,10 +215,15 @@ def critical_mach(runs: list[RunRegime], side: str = "dem", n_boot: int = 2000, 
                 mm.append(r.mach_piston)
                 yy.append(getattr(r, key))
         boot.append(_hinge_fit(mm, yy))
-    boot = np.asarray(boot)
-    boot = boot[np.isfinite(boot)]
-    lo, hi = (np.percentile(boot, [16, 84]) if boot.size else (math.nan, math.nan))
-    return {"mach_crit": best, "interval_16_84": [float(lo), float(hi)], "bootstrap_samples": int(boot.size)}
+    b = np.asarray(boot, float).reshape(-1, 2)
+    b = b[np.all(np.isfinite(b), axis=1)]
+
+    def interval(v):
+        return [float(x) for x in np.percentile(v, [16, 84])] if v.size else [math.nan, math.nan]
+
+    return {"mach_crit": k, "interval_16_84": interval(b[:, 0]), "plateau": c, "plateau_interval_16_84": interval(b[:, 1]),
+            "mach_crit_on_plateau_speed": k / c if c else math.nan,
+            "mach_crit_on_plateau_speed_interval_16_84": interval(b[:, 0] / b[:, 1]), "bootstrap_samples": int(b.shape[0])}
 
 
 def summarise(runs: list[RunRegime]) -> dict:
@@ -237,9 +248,13 @@ def summarise(runs: list[RunRegime]) -> dict:
     phi1 = np.asarray([r["phi_behind"] for r in rows])
     phi0 = float(np.mean([r.phi0 for r in runs]))
     at = dem["mach_crit"]
-    phi1_at = float(np.interp(math.log(at), np.log(m), phi1)) if math.isfinite(at) else math.nan
+    ok = np.isfinite(phi1)
+    phi1_at = float(np.interp(math.log(at), np.log(m[ok]), phi1[ok])) if math.isfinite(at) and ok.any() else math.nan
     hk = (phi1_at - phi0) / phi1_at if math.isfinite(phi1_at) else math.nan
+    ratio = (lambda v: v / hk if math.isfinite(hk) and hk > 0 else math.nan)
     return {"speeds": rows, "critical_dem": dem, "critical_continuum": con,
             "critical_hill_kapila": {"mach_crit": hk, "phi0": phi0, "phi1": phi1_at,
                                      "rule": "(phi1 - phi0)/phi1, phi1 behind the front at the DEM's M_crit"},
-            "dem_over_hill_kapila": at / hk if math.isfinite(hk) and hk > 0 else math.nan}
+            "dem_over_hill_kapila": ratio(at),
+            "dem_on_plateau_speed_over_hill_kapila": ratio(dem["mach_crit_on_plateau_speed"]),
+            "continuum_over_hill_kapila": ratio(con["mach_crit"])}
