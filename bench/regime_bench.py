@@ -175,13 +175,17 @@ def figure(out):
     a.errorbar(m, [r["mach_lead_dem"] for r in rows], [r["mach_lead_dem_sd"] for r in rows], fmt="o", label="DEM")
     a.plot(m, [r["mach_lead_continuum"] for r in rows], "s--", label="continuum")
     mm = np.geomspace(m.min() / 1.5, m.max() * 1.5, 100)
-    for key, style, name in (("critical_dem", "C0-", "DEM"), ("critical_hill_kapila", "k:", "Hill & Kapila")):
+    a.axhline(1.0, color="0.6", lw=0.8)
+    for key, style, name in (("critical_dem", "C0-", "DEM"), ("critical_continuum", "C1-", "continuum"),
+                             ("critical_hill_kapila", "k:", "Hill & Kapila")):
         mc = s[key]["mach_crit"]
         if mc and math.isfinite(mc):
-            a.plot(mm, np.maximum(1.0, mm / mc), style, lw=1, label=f"max(1, M_p/M_crit), {name} M_crit = {mc:.3g}")
+            b_ = s[key].get("branch_slope", 1.0)
+            a.plot(mm, (mm / mc) ** b_, style, lw=1, label=f"{name}: friction-wave branch, M_crit = {mc:.3g}")
     a.set_xscale("log")
     a.set_xlabel("piston Mach number M_p = u_p/a0")
-    a.set_ylabel("leading front speed / a0, late")
+    a.set_yscale("log")
+    a.set_ylabel("leading front speed / a0, late (M_lead)")
     a.legend(fontsize=7)
     b.errorbar(m, np.array([r["amplitude_late_dem_pa"] for r in rows]) / 1e6,
                np.array([r["amplitude_late_dem_pa_sd"] for r in rows]) / 1e6, fmt="o", label="DEM")
@@ -200,6 +204,10 @@ def figure(out):
     c.set_xlabel("front distance from the piston's start (mm)")
     c.set_ylabel("leading-front amplitude (MPa)")
     c.legend(fontsize=7)
+    from matplotlib.ticker import NullFormatter
+
+    for ax in (a, b):
+        ax.xaxis.set_minor_formatter(NullFormatter())
     fig.suptitle("Hill & Kapila section 4.3 on a bed pressed to 0.1 MPa, mu_w = 0.3: DEM against the calibrated continuum")
     fig.tight_layout()
     (ROOT / "bench" / "figures").mkdir(exist_ok=True)
@@ -223,20 +231,19 @@ def report(out, seeds):
              f"{out['law_runs']} seeds) and K of each run: {a0:.0f} m/s. M_p = u_p/a0.",
              "- A bed at zero load has none (a sonic vacuum): see the last section.", "",
              "## The critical piston Mach number", "",
-             "The hinge M_lead = c max(1, M_p/M_crit): c is the decaying front's speed over a0 (the plateau).",
-             "M_crit on a0 is the kink; on the plateau speed c a0 (the front speed of the weakest wave measured) "
-             "it is M_crit/c.", "",
-             "| from | plateau c | M_crit on a0 | 16-84% (bootstrap over seeds) | M_crit on c a0 | 16-84% | u_crit (m/s) |",
-             "|---|---|---|---|---|---|---|",
-             *[f"| {name} | {x['plateau']:.3g} | {x['mach_crit']:.4g} | {x['interval_16_84'][0]:.4g} - "
-               f"{x['interval_16_84'][1]:.4g} | {x['mach_crit_on_plateau_speed']:.4g} | "
-               f"{x['mach_crit_on_plateau_speed_interval_16_84'][0]:.4g} - {x['mach_crit_on_plateau_speed_interval_16_84'][1]:.4g} | "
-               f"{x['mach_crit'] * a0:.3g} |" for name, x in (("DEM: kink of M_lead(M_p)", dem), ("continuum, same rule", con))],
-             f"| Hill & Kapila (phi1 - phi0)/phi1, phi0 = {hk['phi0']:.4f}, phi1 = {hk['phi1']:.4f} | 1 | "
-             f"{hk['mach_crit']:.4g} | - | - | - | {hk['mach_crit'] * a0:.3g} |", "",
-             f"Over Hill & Kapila's: DEM {s['dem_over_hill_kapila']:.3g} on a0, "
-             f"{s['dem_on_plateau_speed_over_hill_kapila']:.3g} on the plateau speed; continuum "
-             f"{s['continuum_over_hill_kapila']:.3g}.", "",
+             "M_lead: the leading front's late speed over a0. A front decaying at the sound speed has "
+             "M_lead = 1 (the acoustic plateau); a shock riding the friction wave, or the friction wave itself "
+             "once the shock ahead has decayed below the floor, M_lead = M_fw = M_p/M_crit. M_crit is where a "
+             "straight line through the runs off the plateau (abs(M_lead - 1) > 0.1), in log M_lead against "
+             "log M_p, meets M_lead = 1; b is its slope (Hill & Kapila: 1).", "",
+             "| from | M_crit | 16-84% (bootstrap over seeds) | slope b | runs on the plateau | u_crit (m/s) |",
+             "|---|---|---|---|---|---|",
+             *[f"| {name} | {x['mach_crit']:.4g} | {x['interval_16_84'][0]:.4g} - {x['interval_16_84'][1]:.4g} | "
+               f"{x['branch_slope']:.3g} | {x['runs_on_plateau']} of {x['runs']} | {x['mach_crit'] * a0:.3g} |"
+               for name, x in (("DEM", dem), ("continuum, same rule", con))],
+             f"| Hill & Kapila (phi1 - phi0)/phi1, phi0 = {hk['phi0']:.4f}, phi1 = {hk['phi1']:.4f} | "
+             f"{hk['mach_crit']:.4g} | - | 1 | - | {hk['mach_crit'] * a0:.3g} |", "",
+             f"Over Hill & Kapila's: DEM {s['dem_over_hill_kapila']:.3g}, continuum {s['continuum_over_hill_kapila']:.3g}.", "",
              "## Speed by speed", "",
              "| u_p (m/s) | M_p | t~ at the end | M_lead DEM | M_lead continuum | late amplitude DEM (MPa) | "
              "continuum (MPa) | decay rate DEM | continuum | phi behind |",

@@ -1,4 +1,4 @@
-"""tubedem.study.regime and the preload stage without running LIGGGHTS: the hinge fit that gives the
+"""tubedem.study.regime and the preload stage without running LIGGGHTS: the branch crossing that gives the
 critical Mach number recovers a known kink (and its bootstrap interval holds it), the decay rate and the
 front's speed on synthetic fronts, the continuum's wall heating against the constant-flux closed form,
 the calibration of a preloaded bed, and the preload stage's script and refusals."""
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from tubedem.errors import SceneError, UserInputError
-from tubedem.study.regime import RunRegime, _decay_rate, _hinge_fit, _late_speed, critical_mach
+from tubedem.study.regime import RunRegime, _branch_crossing, _decay_rate, _late_speed, critical_mach
 
 from conftest import ROOT, run_cli
 
@@ -31,23 +31,26 @@ def _run(m, lead):
                      wall_flux_continuum_w_m2=nan, melt_time_dem_s=nan, melt_time_continuum_s=nan)
 
 
-def test_the_hinge_recovers_a_known_critical_mach_number():
+def test_the_branch_crossing_recovers_a_known_critical_mach_number():
+    """Runs below M_crit on the acoustic plateau (M_lead = 1, as in the continuum), above it on the
+    friction-wave branch M_p/M_crit: the branch meets the sound speed at M_crit, with slope 1."""
     rng = np.random.default_rng(3)
     m = np.repeat([0.002, 0.004, 0.008, 0.016, 0.032, 0.064], 5)
-    lead = 0.7 * np.maximum(1.0, m / 0.012) * (1 + 0.03 * rng.standard_normal(m.size))
-    k, c = _hinge_fit(m, lead)
-    assert k == pytest.approx(0.012, rel=0.05) and c == pytest.approx(0.7, rel=0.02)
-    out = critical_mach([_run(a, b) for a, b in zip(m, lead)], n_boot=200)
+    lead = np.maximum(1.0, m / 0.006) * (1 + 0.03 * rng.standard_normal(m.size))
+    mc, b = _branch_crossing(m, lead)
+    assert mc == pytest.approx(0.006, rel=0.05) and b == pytest.approx(1.0, abs=0.05)
+    out = critical_mach([_run(a, y) for a, y in zip(m, lead)], n_boot=200)
     lo, hi = out["interval_16_84"]
     # 3% scatter on 30 runs: the interval holds the estimate, and is a few per cent of it wide
     assert lo <= out["mach_crit"] <= hi and hi - lo < 0.1 * out["mach_crit"]
-    assert out["mach_crit_on_plateau_speed"] == pytest.approx(0.012 / 0.7, rel=0.06)
+    assert out["runs_on_plateau"] == 10
 
 
-def test_a_front_below_the_sound_speed_everywhere_has_no_kink_inside_the_sweep():
-    # every run supercritical (a sonic vacuum): the kink falls below the slowest run
-    m = np.array([0.01, 0.02, 0.04, 0.08])
-    assert _hinge_fit(m, m / 0.002)[0] < 0.01
+def test_a_front_that_is_the_friction_wave_at_every_speed_crosses_where_it_reaches_sound():
+    # no plateau: the decaying shock fell into the floor, the friction wave is what is left (the DEM)
+    m = np.array([0.002, 0.004, 0.008, 0.016, 0.032])
+    mc, b = _branch_crossing(m, m / 0.01)
+    assert mc == pytest.approx(0.01, rel=1e-9) and b == pytest.approx(1.0, rel=1e-9)
 
 
 def test_decay_rate_and_late_speed_of_synthetic_fronts():
@@ -60,7 +63,12 @@ def test_decay_rate_and_late_speed_of_synthetic_fronts():
     t = np.linspace(0.0, 1e-4, 11)
     x = 0.002 + 400.0 * t
     x[0] = math.nan
-    assert _late_speed(t, x) == pytest.approx(400.0, rel=1e-9)
+    a = np.full(t.size, 1e5)
+    assert _late_speed(t, x, a, 1e4) == pytest.approx(400.0, rel=1e-9)
+    # frames whose front has decayed into the floor are left out: there the rule finds another front
+    x2, a2 = x.copy(), a.copy()
+    x2[-3:], a2[-3:] = 0.001, 1.5e4
+    assert _late_speed(t, x2, a2, 1e4) == pytest.approx(400.0, rel=1e-9)
 
 
 def test_the_continuum_wall_heating_is_the_constant_flux_closed_form():

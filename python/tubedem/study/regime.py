@@ -8,10 +8,11 @@ finite strength. For one DEM run and its calibrated continuum solution (:func:`t
 :func:`run_regime` measures, by one rule in both profiles, the leading front (its half-rise position,
 its amplitude: :func:`tubedem.study.predict.leading_front` with a fixed stress floor), its late
 speed in Mach numbers of the bed ahead (M_lead = U/a0: 1 for a decaying shock that runs at the sound
-speed, M_p/M_crit for a shock riding the friction wave), the decay rate of its amplitude in the
+speed, M_fw = M_p/M_crit for a shock riding the friction wave, or for the friction wave itself once
+the shock ahead of it has decayed into the floor), the decay rate of its amplitude in the
 scaled time t~ = a0 t/l_f, and the wall heating of section 5 from each side. :func:`critical_mach`
-fits M_lead(M_p) over a sweep with the hinge c max(1, M_p/M_c), whose kink is the measured M_crit
-(c: the decaying front's own speed over a0, 1 in the continuum), with a bootstrap over the seeds of
+finds, over a sweep, the piston Mach number at which the friction-wave branch of M_lead(M_p) (the runs
+whose front is not at the sound speed) reaches the sound speed, with a bootstrap over the seeds of
 each speed; :func:`summarise` puts the sweep together. SI units.
 """
 from __future__ import annotations
@@ -29,6 +30,7 @@ __all__ = ["RunRegime", "run_regime", "critical_mach", "summarise", "wall_heatin
 FLOOR_OF_PRELOAD = 0.25     # the front's foot: the farthest slice carrying this share of the preload's axial stress
 ZERO_LOAD_FLOOR_PA = 2.5e4  # the same floor on a bed at zero load
 LATE_SHARE = 0.5            # the late front: the last half of the frames in which it is found
+PLATEAU_BAND = 0.1          # M_lead within this of 1: a front at the sound speed (the decaying shock's)
 END_CLEARANCE_D = 3.0       # frames from the one whose front comes this many diameters from the end plate on are left out
 MELT_RISE_K = 227.0         # HMX melts at 247 C; a wall at 20 C
 
@@ -75,8 +77,10 @@ def front_history(pred: dict, floor_pa: float, window_m: float) -> dict:
     return {k: np.asarray(v, float) for k, v in out.items()}
 
 
-def _late_speed(t, x) -> float:
-    ok = np.isfinite(x)
+def _late_speed(t, x, a, floor_pa) -> float:
+    """The front's speed over the last LATE_SHARE of the frames in which it carries two floors or more
+    (a front decayed into the floor is not found where it is)."""
+    ok = np.isfinite(x) & (a >= 2.0 * floor_pa)
     t, x = t[ok], x[ok]
     if t.size < 4:
         return math.nan
@@ -163,8 +167,8 @@ def run_regime(pred: dict, profiles, summary: dict, effusivity_si: float = 8050.
     rr = RunRegime(
         piston_speed_m_s=float(cal["piston_speed_m_s"]), mach_piston=float(cal["mach_piston"]), sound_speed_m_s=a0,
         scaled_time_end=float(ts[-1]),
-        mach_lead_dem=_late_speed(h["time_s"], h["x_dem_m"]) / a0,
-        mach_lead_continuum=_late_speed(h["time_s"], h["x_continuum_m"]) / a0,
+        mach_lead_dem=_late_speed(h["time_s"], h["x_dem_m"], h["a_dem_pa"], floor) / a0,
+        mach_lead_continuum=_late_speed(h["time_s"], h["x_continuum_m"], h["a_continuum_pa"], floor) / a0,
         amplitude_late_dem_pa=float(np.median(h["a_dem_pa"][late])),
         amplitude_late_continuum_pa=float(np.median(h["a_continuum_pa"][late])),
         decay_rate_dem=_decay_rate(ts, h["a_dem_pa"], floor), decay_rate_continuum=_decay_rate(ts, h["a_continuum_pa"], floor),
@@ -176,54 +180,45 @@ def run_regime(pred: dict, profiles, summary: dict, effusivity_si: float = 8050.
     return rr, hist
 
 
-def _hinge_fit(m, y) -> tuple[float, float]:
-    """(k, c) of the hinge y = c max(1, M/k) by least squares (y: M_lead, M: M_p): c the plateau of
-    the decaying shock's speed over a0 (1 in the continuum), k the kink, the critical Mach number on
-    a0. For each k on a grid in log M refined twice, c is the linear least-squares scale."""
+def _branch_crossing(m, y) -> tuple[float, float]:
+    """(M_c, b): where the friction-wave branch of M_lead(M_p) reaches the sound speed. The branch is
+    the runs off the acoustic plateau (M_lead outside 1 +- PLATEAU_BAND: a front decaying at the
+    sound speed is on it); a straight line log M_lead = a + b log M_p through them meets
+    M_lead = 1 at M_c = exp(-a/b). Hill & Kapila's branch is M_lead = M_fw = M_p/M_crit: b = 1."""
     m, y = np.asarray(m, float), np.asarray(y, float)
-    ok = np.isfinite(m) & np.isfinite(y)
+    ok = np.isfinite(m) & np.isfinite(y) & (y > 0) & (np.abs(y - 1.0) > PLATEAU_BAND)
     m, y = m[ok], y[ok]
-    if m.size < 3:
+    if m.size < 3 or np.ptp(np.log(m)) == 0.0:
         return math.nan, math.nan
-    lo, hi = math.log(m.min() / 3.0), math.log(m.max() * 3.0)
-    for _ in range(3):
-        grid = np.exp(np.linspace(lo, hi, 400))
-        f = np.maximum(1.0, m[None, :] / grid[:, None])
-        c = np.sum(f * y, axis=1) / np.sum(f * f, axis=1)
-        sse = np.sum((c[:, None] * f - y) ** 2, axis=1)
-        j = int(np.argmin(sse))
-        lo, hi = math.log(grid[max(j - 2, 0)]), math.log(grid[min(j + 2, grid.size - 1)])
-    return float(grid[j]), float(c[j])
+    b, a = np.polyfit(np.log(m), np.log(y), 1)
+    return (float(math.exp(-a / b)) if b > 0 else math.nan), float(b)
 
 
 def critical_mach(runs: list[RunRegime], side: str = "dem", n_boot: int = 2000, seed: int = 1) -> dict:
-    """The kink of M_lead(M_p) (:func:`_hinge_fit`) over the runs, on a0 and on the decaying front's
-    own speed (the plateau, the "weakest wave measured"), each with its 16-84% interval from a
-    bootstrap that resamples the seeds of each piston speed. ``side``: 'dem' or 'continuum'."""
+    """The critical piston Mach number of one side ('dem' or 'continuum'): where the friction-wave
+    branch of M_lead(M_p) reaches the sound speed (:func:`_branch_crossing`), with its 16-84% interval
+    from a bootstrap that resamples the seeds of each piston speed, and the runs on the plateau."""
     key = f"mach_lead_{side}"
     speeds = sorted({r.piston_speed_m_s for r in runs})
     groups = [[r for r in runs if r.piston_speed_m_s == u] for u in speeds]
     m = [r.mach_piston for g in groups for r in g]
     y = [getattr(r, key) for g in groups for r in g]
-    k, c = _hinge_fit(m, y)
+    mc, b = _branch_crossing(m, y)
     rng = np.random.default_rng(seed)
     boot = []
     for _ in range(n_boot):
-        mm, yy = [], []
-        for g in groups:
-            for r in (g[i] for i in rng.integers(0, len(g), len(g))):
-                mm.append(r.mach_piston)
-                yy.append(getattr(r, key))
-        boot.append(_hinge_fit(mm, yy))
-    b = np.asarray(boot, float).reshape(-1, 2)
-    b = b[np.all(np.isfinite(b), axis=1)]
+        pick = [g[i] for g in groups for i in rng.integers(0, len(g), len(g))]
+        boot.append(_branch_crossing([r.mach_piston for r in pick], [getattr(r, key) for r in pick]))
+    bb = np.asarray(boot, float).reshape(-1, 2)
+    bb = bb[np.all(np.isfinite(bb), axis=1)]
 
     def interval(v):
         return [float(x) for x in np.percentile(v, [16, 84])] if v.size else [math.nan, math.nan]
 
-    return {"mach_crit": k, "interval_16_84": interval(b[:, 0]), "plateau": c, "plateau_interval_16_84": interval(b[:, 1]),
-            "mach_crit_on_plateau_speed": k / c if c else math.nan,
-            "mach_crit_on_plateau_speed_interval_16_84": interval(b[:, 0] / b[:, 1]), "bootstrap_samples": int(b.shape[0])}
+    on = [v for v in y if math.isfinite(v) and abs(v - 1.0) <= PLATEAU_BAND]
+    return {"mach_crit": mc, "interval_16_84": interval(bb[:, 0]), "branch_slope": b,
+            "branch_slope_interval_16_84": interval(bb[:, 1]), "runs_on_plateau": len(on),
+            "runs": sum(math.isfinite(v) for v in y), "bootstrap_samples": int(bb.shape[0])}
 
 
 def summarise(runs: list[RunRegime]) -> dict:
@@ -255,6 +250,4 @@ def summarise(runs: list[RunRegime]) -> dict:
     return {"speeds": rows, "critical_dem": dem, "critical_continuum": con,
             "critical_hill_kapila": {"mach_crit": hk, "phi0": phi0, "phi1": phi1_at,
                                      "rule": "(phi1 - phi0)/phi1, phi1 behind the front at the DEM's M_crit"},
-            "dem_over_hill_kapila": ratio(at),
-            "dem_on_plateau_speed_over_hill_kapila": ratio(dem["mach_crit_on_plateau_speed"]),
-            "continuum_over_hill_kapila": ratio(con["mach_crit"])}
+            "dem_over_hill_kapila": ratio(at), "continuum_over_hill_kapila": ratio(con["mach_crit"])}
