@@ -241,9 +241,18 @@ def report(out, seeds):
              *[f"| {name} | {x['mach_crit']:.4g} | {x['interval_16_84'][0]:.4g} - {x['interval_16_84'][1]:.4g} | "
                f"{x['branch_slope']:.3g} | {x['runs_on_plateau']} of {x['runs']} | {x['mach_crit'] * a0:.3g} |"
                for name, x in (("DEM", dem), ("continuum, same rule", con))],
-             f"| Hill & Kapila (phi1 - phi0)/phi1, phi0 = {hk['phi0']:.4f}, phi1 = {hk['phi1']:.4f} | "
-             f"{hk['mach_crit']:.4g} | - | 1 | - | {hk['mach_crit'] * a0:.3g} |", "",
+             f"| Hill & Kapila (phi1 - phi0)/phi1, phi0 = {hk['phi0']:.4f}, phi1 = {hk['phi1']:.4f} ± {hk['phi1_sd']:.4f} | "
+             f"{hk['mach_crit']:.4g} ± {hk['mach_crit_sd']:.2g} (from the seed sd of phi1) | - | 1 | - | "
+             f"{hk['mach_crit'] * a0:.3g} |", "",
+             "phi0 is the pressed law bed's interior (its first state), phi1 the DEM's solid fraction between the "
+             "piston and the front at the last frame, interpolated to the DEM's M_crit: the difference that "
+             "sets M_crit is half a per cent of phi, at the level of the slice-to-slice density scatter.", "",
              f"Over Hill & Kapila's: DEM {s['dem_over_hill_kapila']:.3g}, continuum {s['continuum_over_hill_kapila']:.3g}.", "",
+             "From the friction wave alone: below the sound speed the DEM's visible front is the friction wave, "
+             "M_lead = M_p/M_crit, so each such run (M_lead < 0.9) gives M_p/M_lead; their geometric median is "
+             f"{dem['mach_crit_friction_wave']:.4g} ({dem['mach_crit_friction_wave_interval_16_84'][0]:.4g} - "
+             f"{dem['mach_crit_friction_wave_interval_16_84'][1]:.4g}), {s['dem_friction_wave_over_hill_kapila']:.3g} "
+             "times Hill & Kapila's.", "",
              "## Speed by speed", "",
              "| u_p (m/s) | M_p | t~ at the end | M_lead DEM | M_lead continuum | late amplitude DEM (MPa) | "
              "continuum (MPa) | decay rate DEM | continuum | phi behind |",

@@ -51,6 +51,8 @@ def test_a_front_that_is_the_friction_wave_at_every_speed_crosses_where_it_reach
     m = np.array([0.002, 0.004, 0.008, 0.016, 0.032])
     mc, b = _branch_crossing(m, m / 0.01)
     assert mc == pytest.approx(0.01, rel=1e-9) and b == pytest.approx(1.0, rel=1e-9)
+    out = critical_mach([_run(a, a / 0.01) for a in m for _ in range(3)], n_boot=50)
+    assert out["mach_crit_friction_wave"] == pytest.approx(0.01, rel=1e-9)     # the runs below the sound speed
 
 
 def test_decay_rate_and_late_speed_of_synthetic_fronts():

@@ -216,7 +216,17 @@ def critical_mach(runs: list[RunRegime], side: str = "dem", n_boot: int = 2000, 
         return [float(x) for x in np.percentile(v, [16, 84])] if v.size else [math.nan, math.nan]
 
     on = [v for v in y if math.isfinite(v) and abs(v - 1.0) <= PLATEAU_BAND]
+
+    def from_friction_wave(pick):
+        # below the sound speed the front is the friction wave: M_lead = M_p/M_crit, slope 1
+        v = [r.mach_piston / getattr(r, key) for r in pick if 0 < getattr(r, key) < 1.0 - PLATEAU_BAND]
+        return float(np.exp(np.median(np.log(v)))) if len(v) >= 3 else math.nan
+
+    fw = from_friction_wave([r for g in groups for r in g])
+    fw_boot = np.asarray([from_friction_wave([g[i] for g in groups for i in rng.integers(0, len(g), len(g))])
+                          for _ in range(n_boot)], float)
     return {"mach_crit": mc, "interval_16_84": interval(bb[:, 0]), "branch_slope": b,
+            "mach_crit_friction_wave": fw, "mach_crit_friction_wave_interval_16_84": interval(fw_boot[np.isfinite(fw_boot)]),
             "branch_slope_interval_16_84": interval(bb[:, 1]), "runs_on_plateau": len(on),
             "runs": sum(math.isfinite(v) for v in y), "bootstrap_samples": int(bb.shape[0])}
 
@@ -245,9 +255,13 @@ def summarise(runs: list[RunRegime]) -> dict:
     at = dem["mach_crit"]
     ok = np.isfinite(phi1)
     phi1_at = float(np.interp(math.log(at), np.log(m[ok]), phi1[ok])) if math.isfinite(at) and ok.any() else math.nan
+    sd = np.asarray([r["phi_behind_sd"] for r in rows])
+    sd_at = float(np.interp(math.log(at), np.log(m[ok]), sd[ok])) if math.isfinite(phi1_at) else math.nan
     hk = (phi1_at - phi0) / phi1_at if math.isfinite(phi1_at) else math.nan
+    hk_sd = phi0 / phi1_at**2 * sd_at if math.isfinite(phi1_at) else math.nan     # from the seed sd of phi1
     ratio = (lambda v: v / hk if math.isfinite(hk) and hk > 0 else math.nan)
     return {"speeds": rows, "critical_dem": dem, "critical_continuum": con,
-            "critical_hill_kapila": {"mach_crit": hk, "phi0": phi0, "phi1": phi1_at,
+            "critical_hill_kapila": {"mach_crit": hk, "mach_crit_sd": hk_sd, "phi0": phi0, "phi1": phi1_at, "phi1_sd": sd_at,
                                      "rule": "(phi1 - phi0)/phi1, phi1 behind the front at the DEM's M_crit"},
-            "dem_over_hill_kapila": ratio(at), "continuum_over_hill_kapila": ratio(con["mach_crit"])}
+            "dem_over_hill_kapila": ratio(at), "continuum_over_hill_kapila": ratio(con["mach_crit"]),
+            "dem_friction_wave_over_hill_kapila": ratio(dem["mach_crit_friction_wave"])}
