@@ -34,6 +34,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "python"))
 
 import tubedem  # noqa: E402
+from tubedem.errors import UserInputError  # noqa: E402
 from tubedem.study.law import measure_law, read_law_table, write_law  # noqa: E402
 from tubedem.study.predict import calibrate, predict  # noqa: E402
 from tubedem.study.regime import FLOOR_OF_PRELOAD, run_regime, summarise  # noqa: E402
@@ -71,16 +72,24 @@ def sweep(scene, speeds, seeds, out, jobs, strokes=False):
     return runs, left, time.perf_counter() - t0
 
 
-def regime_of(runs, law_path, preload_pa=None):
+def regime_of(runs, law_path, preload_pa=None, left=None):
+    """Every run against its calibrated continuum; a run the rules cannot measure goes to ``left``."""
     table = read_law_table(law_path)
     out, hist = [], []
     for r in runs:
-        cal, law = calibrate(r.summary, r.profiles, table, preload_pa=preload_pa)
-        pred = predict(r.summary, r.profiles, cal, law, n_cells=CELLS)
-        rr, h = run_regime(pred, r.profiles, r.summary)
+        try:
+            cal, law = calibrate(r.summary, r.profiles, table, preload_pa=preload_pa)
+            pred = predict(r.summary, r.profiles, cal, law, n_cells=CELLS)
+            rr, h = run_regime(pred, r.profiles, r.summary)
+        except UserInputError as exc:
+            if left is not None:
+                left.append({"label": r.path.name, "status": "not measured", "error": str(exc)})
+            continue
         out.append(rr)
+        wall = r.summary.get("stage_wall_time_s") or {}
         hist.append({"run": r.path.name, "piston_speed_m_s": rr.piston_speed_m_s, "history": h,
-                     "calibration": pred["calibration"]})
+                     "calibration": pred["calibration"], "n_particles": r.summary.get("n_particles"),
+                     "wall_s": {k: wall.get(k) for k in ("generate", "preload", "piston", "analysis")}})
     return out, hist
 
 
@@ -127,8 +136,13 @@ def main() -> int:
     if not law_runs:
         raise SystemExit(f"regime_bench: no law run finished ({law_left})")
     law_path = write_law(measure_law(law_runs), res / "law_preloaded" / "compaction_law.json")
+    if not args.no_zero_load and not (ZERO_LAW / "runs").is_dir():
+        raise SystemExit(f"regime_bench: {ZERO_LAW / 'runs'} is missing (bench/hugoniot_bench.py makes it); allowed: "
+                         f"run that first, or --no-zero-load")
     runs, left, wall["regime"] = sweep(SCENE, speeds, args.seeds, res / "regime_preloaded", args.jobs, strokes=True)
-    rr, hist = regime_of(runs, law_path)
+    rr, hist = regime_of(runs, law_path, left=left)
+    if len({r.piston_speed_m_s for r in rr}) < 3:
+        raise SystemExit(f"regime_bench: fewer than 3 piston speeds measured ({left})")
     summary = summarise(rr)
     pre = [float(r.summary["preload_stress_pa"]) for r in runs]
     three = [speeds[0], speeds[len(speeds) // 2], speeds[-1]]
@@ -299,6 +313,17 @@ def report(out, seeds):
                              f"{_pm(r['mach_lead_dem'], r['mach_lead_dem_sd'])} | "
                              f"{_pm(r['mach_lead_continuum'], r['mach_lead_continuum_sd'])} |")
         lines.append("")
+    lines += ["## What a run costs", "",
+              "Wall time of each stage as the runs recorded it (2 MPI processes on this 2-core machine), mean over the "
+              "seeds; the continuum solve of one run (1500 cells) takes 1-4 s.", "",
+              "| u_p (m/s) | grains | generate (s) | preload (s) | piston (s) | analysis (s) |", "|---|---|---|---|---|---|"]
+    for u in sorted({h["piston_speed_m_s"] for h in out["histories"]}):
+        hs = [h for h in out["histories"] if h["piston_speed_m_s"] == u]
+        mean = {k: np.mean([h["wall_s"][k] for h in hs if h["wall_s"].get(k) is not None] or [math.nan])
+                for k in ("generate", "preload", "piston", "analysis")}
+        lines.append(f"| {u:g} | {hs[0]['n_particles']} | {mean['generate']:.1f} | {mean['preload']:.1f} | "
+                     f"{mean['piston']:.1f} | {mean['analysis']:.1f} |")
+    lines.append("")
     w = out["sweep_wall_s"]
     lines += ["Sweep wall time (s, runs this bench started; 0 when reused): " +
               ", ".join(f"{k} {v:.0f}" for k, v in w.items()), ""]

@@ -108,12 +108,16 @@ def test_a_preloaded_bed_is_calibrated_on_its_own_initial_state():
     # the law of a pressed bed: read_law_table's row at 0 Pa first, then rows from the preload
     p = np.concatenate([[0.0], P[P >= 1e5]])
     phi = np.concatenate([[PHI[P >= 1e5][0]], PHI[P >= 1e5]])
-    cal, law = calibrate(pre, profiles(), (p, phi))
+    prof = profiles()
+    prof.sigma_zz_pa = prof.sigma_zz_pa.copy()
+    prof.sigma_zz_pa[0] = 1e3                   # the first frame: the bed at its preload, before the piston stage's stress
+    cal, law = calibrate(pre, prof, (p, phi))
+    assert cal.K == pytest.approx(0.45, rel=0.01)                     # the slices loaded by the added stress
     assert law.p_ref_pa == pytest.approx(P[P >= 1e5][0])               # pressures from the preload
     assert cal.preload_pa == pytest.approx(P[P >= 1e5][0])
     assert law.phi0 == pytest.approx(PHI[P >= 1e5][0])
     with pytest.raises(UserInputError, match="--preload-pa"):
-        calibrate(pre, profiles(), (p, phi), preload_pa=1e5)
+        calibrate(pre, prof, (p, phi), preload_pa=1e5)
 
 
 PRELOADED = '''
@@ -186,3 +190,24 @@ def test_a_preloaded_scene_on_lammps_is_refused_in_one_line():
     from tubedem.engines.lammps import check_scene
     with pytest.raises(SceneError, match="preload.stress_pa"):
         check_scene(loads(PRELOADED + "\n[numerics]\nengine = \"lammps\"\n"))
+
+
+@pytest.mark.parametrize("key", ["rolling_friction = 0.1", "cohesion_energy_density_j_m3 = 1e4"])
+def test_a_preload_with_a_contact_model_the_restart_lacks_is_refused(tmp_path, key):
+    path = tmp_path / "s.toml"
+    path.write_text(PRELOADED + f"\n[physics]\n{key}\n")
+    r = run_cli("run", str(path), "--out", str(tmp_path / "r"))
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and f"physics.{key.split(' = ')[0]}" in lines[0] and "preload.stress_pa" in lines[0]
+
+
+def test_a_preloaded_run_refuses_a_law_of_another_bed():
+    from test_predict import PHI, P, SUMMARY, profiles
+
+    from tubedem.study.predict import calibrate
+
+    pre = dict(SUMMARY, preload_stress_pa=1e5)
+    # a law of a bed at zero load: its first measured row is at 1 kPa, not near the preload
+    with pytest.raises(UserInputError, match="preloaded to"):
+        calibrate(pre, profiles(), (P, PHI))

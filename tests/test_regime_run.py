@@ -96,21 +96,23 @@ def test_the_bed_is_pressed_to_its_preload(regimes):
 
 def test_below_the_critical_speed_the_leading_shock_loses_its_strength(regimes):
     _, r = regimes[1.0]
-    # continuum: the front runs at the sound speed of the bed ahead (6 seeds: 1.003 +- 0.006)
-    assert 0.985 <= r.mach_lead_continuum <= 1.02
-    # and decays as e^(-t~/2) (docs/theory.md 1.7; 6 seeds: 0.463 +- 0.013)
-    assert 0.42 <= r.decay_rate_continuum <= 0.50
-    # DEM: its front decays too (6 seeds: 0.50 +- 0.10 per unit t~) and runs below the sound speed
-    # (0.68 +- 0.06): no shock is left, its rise spreads as it goes
-    assert r.decay_rate_dem >= 0.21
-    assert 0.48 <= r.mach_lead_dem <= 0.87
+    # continuum: the front runs at the sound speed of the bed ahead (6 seeds: 1.000 +- 0.005)
+    assert 0.984 <= r.mach_lead_continuum <= 1.016
+    # and decays as e^(-t~/2) (docs/theory.md 1.7; 6 seeds: 0.461 +- 0.014)
+    assert 0.418 <= r.decay_rate_continuum <= 0.504
+    # DEM: its front decays too (6 seeds: 0.48 +- 0.08 per unit t~) and runs below the sound speed
+    # (0.67 +- 0.06): no shock is left, its rise spreads as it goes
+    assert r.decay_rate_dem >= 0.25
+    assert 0.48 <= r.mach_lead_dem <= 0.86
 
 
 def test_above_the_critical_speed_the_dem_keeps_a_finite_leading_shock(regimes):
     s, r = regimes[16.0]
     assert s["stability"]["stable"], s["stability"]["violations"]
-    # a supersonic front is a shock of finite strength (6 seeds: M_lead 1.82 +- 0.17)
+    # a supersonic front is a shock of finite strength (6 seeds: M_lead 1.77 +- 0.15; the continuum's
+    # 1.62 +- 0.11)
     assert r.mach_lead_dem >= 1.32
+    assert r.mach_lead_continuum >= 1.29
     # carrying megapascals over its last frames (6 seeds: 4.3 +- 1.1 MPa), where the slow run's
     # decayed front carries 0.14 +- 0.03 MPa
     assert r.amplitude_late_dem_pa >= 1.06e6

@@ -74,9 +74,9 @@ STAGE_DOC = {
             "(Borg & Vogler, section 2, first step of pour-shrink-perturb)",
     "perturb": "perturb the shrunk bed: random grain velocities (in the data file), gravity off, "
                "between the end plate and a lid (Borg & Vogler section 2, third step)",
-    "preload": "press the bed with a frictionless piston, walls and grains to the preload stress, then hold "
-               "the piston still while the bed settles: the bed the piston stage starts from has a sound speed "
-               "(Hill & Kapila, section 4.3)",
+    "preload": "press the bed with a frictionless piston between frictionless walls (the grains keep their "
+               "friction) to the preload stress under a force servo, which then holds it while the bed settles: "
+               "the bed the piston stage starts from has a sound speed (Hill & Kapila, section 4.3)",
     "piston": "a planar piston pushes the bed at constant speed against a fixed end plate "
               "(Hill & Kapila, section 4.2)",
 }
@@ -240,7 +240,7 @@ def render_stage(scene: Scene, stage: str, values: dict, restart_file: str | Non
     if stage == "pour":
         body.append("include inputs/inc.settle")
     elif stage == "preload":
-        # inc.target presses to the preload (block-averaged force), inc.hold stops the piston there
+        # inc.target presses to 95% of the preload (block-averaged force), inc.servo_hold holds the force there
         # the restart file hands the pressed bed on with its contacts' tangential springs (a data file loses them)
         # the servo moves the piston at a varying speed: its travel is the running mean velocity x time
         body += ["fix servoavg all ave/time 1 1 1 v_F_pist ave window ${servo_window}",

@@ -128,8 +128,8 @@ PRELOAD_REACHED = 0.95        # the press ends, and the hold begins, at this sha
 
 
 def preload_values(scene: Scene, radius_min_m: float, radius_max_m: float, lid_z_m: float) -> tuple[dict, int]:
-    """Variables of the preload stage (a frictionless piston presses the bed to preload.stress_pa, then
-    holds still for preload.settle_s) and its most steps."""
+    """Variables of the preload stage (a frictionless piston presses the bed to preload.stress_pa under a
+    force servo, which then holds the force for preload.settle_s) and its most steps."""
     s = scene
     dt = piston_dt(s, radius_min_m)
     stroke_steps = int(math.ceil(PRELOAD_MAX_STRAIN * lid_z_m / (s.preload.speed_m_s * dt)))

@@ -162,7 +162,7 @@ _PRESSED_RE = re.compile(r"^tubedem: piston stage ends at step (\d+) with piston
 
 def preload(ctx: RunContext, bed: BedResult) -> BedResult:
     """The bed pressed to preload.stress_pa by a frictionless piston between frictionless walls (the
-    grains keep their friction) and held still for preload.settle_s. The piston stage starts from the
+    grains keep their friction) under a force servo, which then holds the preload for preload.settle_s. The piston stage starts from the
     stage's restart file (the contacts' tangential springs with it; packing.data is the pressed bed
     too, without them), its piston on the pressed face; phi0 and the bed length are the pressed bed's,
     preload_stress_pa the block-averaged piston stress at the end of the hold (the bed as built:
@@ -174,16 +174,15 @@ def preload(ctx: RunContext, bed: BedResult) -> BedResult:
     write_piston(ctx.dir.path / values["piston_stl"], bed.lid_z_m, s.section.half_extent_m)
     ctx.liggghts("preload", values, steps, bed.processes).checked()
     text = (ctx.dir.path / "logs" / "log.preload").read_text(encoding="utf-8", errors="replace")
-    pressed = _PRESSED_RE.search(text)
-    force = float(pressed.group(2)) if pressed else float("nan")
-    if not force > values["target_force"]:          # the press never came within PRELOAD_REACHED of it
-        raise PackingError(f"scene key preload.stress_pa = {s.preload.stress_pa:g}: the piston pressed "
-                           f"{100 * PRELOAD_MAX_STRAIN:g}% of the bed and carried {force / s.section.area_m2:.3g} Pa; "
-                           f"allowed: a smaller preload.stress_pa")
-    held = _HELD_RE.search(text)
-    if held is None:
+    pressed, held = _PRESSED_RE.search(text), _HELD_RE.search(text)
+    if pressed is None or held is None:
         raise PackingError(f"stage preload: its log {ctx.dir.path / 'logs' / 'log.preload'} does not say where the "
                            f"piston stopped")
+    if not float(pressed.group(2)) > values["target_force"]:    # the press never came within PRELOAD_REACHED of it
+        raise PackingError(f"scene key preload.stress_pa = {s.preload.stress_pa:g}: the piston pressed "
+                           f"{1e3 * float(held.group(2)):.3g} mm into the bed (its most: {100 * PRELOAD_MAX_STRAIN:g}% "
+                           f"at full speed) and carried {float(pressed.group(2)) / s.section.area_m2:.3g} Pa; "
+                           f"allowed: a smaller preload.stress_pa")
     force, face = float(held.group(1)), bed.lid_z_m - float(held.group(2))     # the settled bed's, after the hold
     f = read_dump(packing / "preloaded.dump")[-1]
     ctx.check_frame(f, "preload", bed.n_particles)

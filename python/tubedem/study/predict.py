@@ -63,14 +63,17 @@ class Calibration:
         return Scaling(self.phi0, self.S0_per_pa, self.rho0_kg_m3, self.K, self.delta_m, self.mu)
 
 
-def loaded_ratios(profiles, exclude_m: float) -> tuple[float, float]:
+def loaded_ratios(profiles, exclude_m: float, added: bool = False) -> tuple[float, float]:
     """Median K and mu_mob over the slices of every frame that carry at least LOADED_FRACTION of the
-    frame's largest axial stress, ``exclude_m`` away from both ends of the bed."""
+    frame's largest axial stress, ``exclude_m`` away from both ends of the bed; ``added``: of the
+    stress added since the first frame (a preloaded bed, whose resting slices carry the preload)."""
     for col in ("K", "mu_mobilised", "sigma_zz_pa"):
         if col not in profiles.columns:
             raise UserInputError(f"profiles.csv has no {col} column; allowed: a run with output.stress_profiles "
                                  f"and output.wall_stress_profiles, or --calibration RUN_DIR")
     sig = np.asarray(profiles.sigma_zz_pa, float)
+    if added:
+        sig = sig - np.nan_to_num(sig[int(np.argmin(np.asarray(profiles.step)))])
     z = np.asarray(profiles.z_m, float)
     top = np.nanmax(sig, axis=1, keepdims=True)
     inner = (z > exclude_m) & (z < z.max() - exclude_m)
@@ -116,6 +119,12 @@ def calibrate(summary: dict, profiles, law_table: tuple[np.ndarray, np.ndarray],
         raise UserInputError("compaction law: fewer than 3 rising rows; allowed: a law of `tubedem law`")
     phi0 = float(phi[0])
     if preloaded:
+        # the law of a bed pressed the same way starts at about the run's preload (a pressure, the
+        # preload an axial stress: p = Sigma (1 + 2K)/3 lies between Sigma/3 and Sigma)
+        axial = float(summary["preload_stress_pa"])
+        if not 0.2 * axial <= p[0] <= 2.0 * axial:
+            raise UserInputError(f"compaction law: starts at {p[0]:.3g} Pa, but the run's bed was preloaded to "
+                                 f"{axial:.3g} Pa; allowed: the law of a bed pressed the same way (preload.stress_pa)")
         preload_pa = float(p[0])
         s0 = None                                        # TabulatedLaw's own slope at its first row
     else:
@@ -128,7 +137,7 @@ def calibrate(summary: dict, profiles, law_table: tuple[np.ndarray, np.ndarray],
         K, mu_mob = float(calibration["K"]), float(calibration["mu_mobilised"])
         source = "calibration run"
     else:
-        K, mu_mob = loaded_ratios(profiles, 2.0 * float(summary["particle_diameter_m"]))
+        K, mu_mob = loaded_ratios(profiles, 2.0 * float(summary["particle_diameter_m"]), added=preloaded)
         source = "run's loaded slices"
     if not (K > 0 and mu_mob > 0):
         raise UserInputError(f"K = {K:g}, mu_mob = {mu_mob:g}: the wall carries no friction; allowed: a run with "

@@ -98,12 +98,15 @@ def _decay_rate(ts, a, floor_pa) -> float:
 
 def wall_heating(pred: dict, profiles, summary: dict, effusivity_si: float) -> dict:
     """The wall's frictional heating from each side at the DEM's lab-fixed slices: the DEM's measured
-    flux (profiles.wall_heat_flux_w_m2) and the continuum's q = mu phi K Sigma u from its own stress
-    and velocity fields (docs/theory.md 1.8), each through the Duhamel integral of a half-space wall."""
+    flux (profiles.wall_heat_flux_w_m2) and the continuum's q = mu phi0 K Sigma u = mu_mob K Sigma u
+    from its own stress and velocity fields (docs/theory.md 1.8; on a preloaded bed Sigma is its
+    stress plus the preload's, which the DEM's wall carries too), each through the Duhamel integral
+    of a half-space wall."""
     from tubedem.geometry import piston_face_of_run
     from tubedem.theory.analytics import time_to_melt_s, wall_heat_flux_w_m2, wall_temperature_rise_sampled
 
     cal = pred["calibration"]
+    pre = float(summary.get("preload_stress_pa") or 0.0)
     step = np.asarray(profiles.step)
     t = step * float(summary["timestep_s"])
     z = np.asarray(profiles.z_m, float)
@@ -117,7 +120,7 @@ def wall_heating(pred: dict, profiles, summary: dict, effusivity_si: float) -> d
         if r is None:
             continue
         s = np.asarray(r["profile"]["s_m"], float)
-        sig = np.nan_to_num(np.asarray(r["profile"]["continuum_pa"], float))
+        sig = np.nan_to_num(np.asarray(r["profile"]["continuum_pa"], float)) + pre
         u = np.nan_to_num(np.asarray(r["profile"]["continuum_u_m_s"], float))
         q = wall_heat_flux_w_m2(cal["mu"], cal["phi0"], cal["K"], sig, np.clip(u, 0.0, None))
         q_con[i] = np.interp(z, (zp[i] - s)[::-1], q[::-1], left=0.0, right=0.0)
@@ -156,7 +159,9 @@ def run_regime(pred: dict, profiles, summary: dict, effusivity_si: float = 8050.
     late = slice(int(n * (1.0 - LATE_SHARE)), None)
     from tubedem.geometry import piston_face_of_run
 
-    k = int(np.argmax(profiles.step))
+    # the last frame used: its solid fraction between the piston and its front
+    t_prof = np.asarray(profiles.step) * float(summary["timestep_s"])
+    k = int(np.argmin(np.abs(t_prof - h["time_s"][-1])))
     s = float(piston_face_of_run(np.asarray(profiles.step)[k:k + 1], summary)[0]) - np.asarray(profiles.z_m, float)
     front = h["x_dem_m"][-1] - cal["piston_speed_m_s"] * h["time_s"][-1]
     behind = (s > 0.5 * window) & (s <= front) if math.isfinite(front) else np.zeros(s.size, bool)
