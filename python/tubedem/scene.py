@@ -427,12 +427,10 @@ def _check_consistency(s: Scene) -> None:
     if s["piston.hold_frames"] > 0 and s["output.restart_every_frames"] > 0:
         raise SceneError(f"scene key piston.hold_frames = {s['piston.hold_frames']}: a held stage cannot be resumed "
                          "from restart files; allowed: hold_frames = 0, or output.restart_every_frames = 0")
-    if s["preload.stress_pa"] > 0:
-        for key in ("physics.rolling_friction", "physics.cohesion_energy_density_j_m3"):
-            if s[key] > 0:
-                raise SceneError(f"scene key {key} = {s[key]:g}: the preload hands its bed to the piston stage in a "
-                                 f"restart file of a contact model without it; allowed: {key} = 0, or "
-                                 f"preload.stress_pa = 0")
+    for key in ("physics.rolling_friction", "physics.cohesion_energy_density_j_m3"):
+        if s["preload.stress_pa"] > 0 and s[key] > 0:
+            raise SceneError(f"scene key {key} = {s[key]:g}: the preload hands its bed to the piston stage in a restart "
+                             f"file of a contact model without it; allowed: {key} = 0, or preload.stress_pa = 0")
     if s["piston.unload"]:
         if s["piston.target_stress_pa"] == 0:
             raise SceneError("scene key piston.unload = true: unloads from the target load, but piston.target_stress_pa = 0; "
