@@ -232,15 +232,11 @@ class Measurements:
     def _wall_heating(self, res) -> dict:
         """Wall surface temperature rise per slice from the sampled frictional flux (Duhamel;
         Hill & Kapila section 5)."""
-        from tubedem.theory.analytics import wall_temperature_rise_sampled
+        from tubedem.theory.analytics import wall_temperature_rise_slices
 
         heating = self.scene.heating
-        t = res.timesteps * self.bed.dt_s
         q = np.nan_to_num(res.wall_heat_flux_w_m2)
-        if t[0] != 0.0:
-            t, q = np.concatenate([[0.0], t]), np.vstack([np.zeros(q.shape[1]), q])
-        b = heating.wall_effusivity_si
-        rise = np.column_stack([wall_temperature_rise_sampled(t, q[:, j], b) for j in range(q.shape[1])])
+        t, rise = wall_temperature_rise_slices(res.timesteps * self.bed.dt_s, q, heating.wall_effusivity_si)
         j = int(np.argmax(rise[-1]))
         out = {"wall_heat_flux_max_w_m2": float(q.max()),
                "wall_temperature_rise_max_k": float(rise[-1, j]),

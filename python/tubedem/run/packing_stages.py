@@ -188,7 +188,7 @@ def preload(ctx: RunContext, bed: BedResult) -> BedResult:
     ctx.check_frame(f, "preload", bed.n_particles)
     pressed_bed = Bed.from_frame(f, s.section, face, s.packing.method)
     pressed_bed.write_data(packing / "packing.data", s.material.density_kg_m3)
-    phi = float(np.sum(4.0 / 3.0 * np.pi * np.asarray(f["radius"], float) ** 3) / (s.section.area_m2 * face))
+    phi = pressed_bed.solid_fraction
     ov = max_overlap_over_radius(pressed_bed.x, pressed_bed.y, pressed_bed.z, pressed_bed.radii_m)
     stats = bed.stats | {"phi0": phi, "bed_length_m": face, "phi0_before_preload": bed.stats["phi0"],
                          "bed_length_before_preload_m": bed.lid_z_m, "preload_stress_pa": force / s.section.area_m2,

@@ -25,7 +25,7 @@ from tubedem.errors import UserInputError
 from tubedem.geometry import piston_face_of_run
 from tubedem.theory.compaction import Scaling, TabulatedLaw
 
-__all__ = ["Calibration", "calibrate", "leading_front", "predict", "loaded_ratios"]
+__all__ = ["Calibration", "added_stress", "calibrate", "leading_front", "predict", "loaded_ratios"]
 
 DEFAULT_PRELOAD_PA = 1e5    # a bed at zero load: the pressure at which S0, a0 and the Mach numbers are taken
 LOADED_FRACTION = 0.1       # slices carrying at least this share of a frame's largest axial stress
@@ -63,6 +63,13 @@ class Calibration:
         return Scaling(self.phi0, self.S0_per_pa, self.rho0_kg_m3, self.K, self.delta_m, self.mu)
 
 
+def added_stress(sigma_pa, step) -> np.ndarray:
+    """The axial stress the piston stage added, slice by slice: each frame's minus the first frame's
+    (a preloaded bed; the lab-fixed slices hold the same grains until the front arrives)."""
+    sig = np.asarray(sigma_pa, float)
+    return sig - np.nan_to_num(sig[int(np.argmin(np.asarray(step)))])
+
+
 def loaded_ratios(profiles, exclude_m: float, added: bool = False) -> tuple[float, float]:
     """Median K and mu_mob over the slices of every frame that carry at least LOADED_FRACTION of the
     frame's largest axial stress, ``exclude_m`` away from both ends of the bed; ``added``: of the
@@ -71,9 +78,7 @@ def loaded_ratios(profiles, exclude_m: float, added: bool = False) -> tuple[floa
         if col not in profiles.columns:
             raise UserInputError(f"profiles.csv has no {col} column; allowed: a run with output.stress_profiles "
                                  f"and output.wall_stress_profiles, or --calibration RUN_DIR")
-    sig = np.asarray(profiles.sigma_zz_pa, float)
-    if added:
-        sig = sig - np.nan_to_num(sig[int(np.argmin(np.asarray(profiles.step)))])
+    sig = added_stress(profiles.sigma_zz_pa, profiles.step) if added else np.asarray(profiles.sigma_zz_pa, float)
     z = np.asarray(profiles.z_m, float)
     top = np.nanmax(sig, axis=1, keepdims=True)
     inner = (z > exclude_m) & (z < z.max() - exclude_m)
@@ -183,11 +188,9 @@ def predict(summary: dict, profiles, cal: Calibration, law: TabulatedLaw, *, n_c
     t_dem = step * float(summary["timestep_s"])
     z = np.asarray(profiles.z_m, float)
     zp = piston_face_of_run(step, summary)
-    sig_dem = np.asarray(profiles.sigma_zz_pa, float)
-    if summary.get("preload_stress_pa"):
-        # a preloaded bed: the stress the piston stage added, slice by slice (the continuum measures
-        # its pressures from the preload); the lab-fixed slices hold the same grains until the front arrives
-        sig_dem = sig_dem - np.nan_to_num(sig_dem[int(np.argmin(step))])
+    # a preloaded bed: the stress the piston stage added (the continuum measures its pressures from the preload)
+    sig_dem = (added_stress(profiles.sigma_zz_pa, step) if summary.get("preload_stress_pa")
+               else np.asarray(profiles.sigma_zz_pa, float))
     d = float(summary["particle_diameter_m"])
     frames = np.nonzero(t_dem > 0)[0]
     if frames.size < 2:

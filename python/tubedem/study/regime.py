@@ -23,6 +23,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from tubedem.errors import UserInputError
+from tubedem.geometry import piston_face_of_run
 from tubedem.study.predict import FRONT_WINDOW_D, leading_front
 
 __all__ = ["RunRegime", "run_regime", "critical_mach", "summarise", "wall_heating", "FLOOR_OF_PRELOAD"]
@@ -102,8 +103,7 @@ def wall_heating(pred: dict, profiles, summary: dict, effusivity_si: float) -> d
     from its own stress and velocity fields (docs/theory.md 1.8; on a preloaded bed Sigma is its
     stress plus the preload's, which the DEM's wall carries too), each through the Duhamel integral
     of a half-space wall."""
-    from tubedem.geometry import piston_face_of_run
-    from tubedem.theory.analytics import time_to_melt_s, wall_heat_flux_w_m2, wall_temperature_rise_sampled
+    from tubedem.theory.analytics import time_to_melt_s, wall_heat_flux_w_m2, wall_temperature_rise_slices
 
     cal = pred["calibration"]
     pre = float(summary.get("preload_stress_pa") or 0.0)
@@ -124,14 +124,12 @@ def wall_heating(pred: dict, profiles, summary: dict, effusivity_si: float) -> d
         u = np.nan_to_num(np.asarray(r["profile"]["continuum_u_m_s"], float))
         q = wall_heat_flux_w_m2(cal["mu"], cal["phi0"], cal["K"], sig, np.clip(u, 0.0, None))
         q_con[i] = np.interp(z, (zp[i] - s)[::-1], q[::-1], left=0.0, right=0.0)
-    order = np.argsort(t)
-    t, out = t[order] - t[order][0], {}
+    out = {}
     for side, q in (("dem", q_dem), ("continuum", q_con)):
         if q is None:
             out[side] = None
             continue
-        q = q[order]
-        rise = np.column_stack([wall_temperature_rise_sampled(t, q[:, j], effusivity_si) for j in range(z.size)])
+        _, rise = wall_temperature_rise_slices(t, q, effusivity_si)
         j = int(np.argmax(rise[-1]))
         flux = float(np.max(q[-1]))
         out[side] = {"rise_k": float(rise[-1, j]), "z_m": float(z[j]), "flux_w_m2": flux,
@@ -157,8 +155,6 @@ def run_regime(pred: dict, profiles, summary: dict, effusivity_si: float = 8050.
     ts = h["time_s"] / t_scale
     n = ts.size
     late = slice(int(n * (1.0 - LATE_SHARE)), None)
-    from tubedem.geometry import piston_face_of_run
-
     # the last frame used: its solid fraction between the piston and its front
     t_prof = np.asarray(profiles.step) * float(summary["timestep_s"])
     k = int(np.argmin(np.abs(t_prof - h["time_s"][-1])))

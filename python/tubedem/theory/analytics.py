@@ -382,6 +382,16 @@ def wall_temperature_rise_sampled(t_s, q_w_m2, b_w: float):
     return out / (b_w * math.sqrt(math.pi))
 
 
+def wall_temperature_rise_slices(t_s, q_w_m2, b_w: float):
+    """(t_s, rise): the Duhamel rise of :func:`wall_temperature_rise_sampled` at every sample of each
+    column (a wall slice) of the flux ``q_w_m2`` (samples x slices, W/m^2); samples not starting at
+    t = 0 gain a zero-flux one there (the wall is cold before the first)."""
+    t, q = np.asarray(t_s, float), np.nan_to_num(np.asarray(q_w_m2, float))
+    if t[0] != 0.0:
+        t, q = np.concatenate([[0.0], t]), np.vstack([np.zeros(q.shape[1]), q])
+    return t, np.column_stack([wall_temperature_rise_sampled(t, q[:, j], b_w) for j in range(q.shape[1])])
+
+
 def post_shock_wall_flux_w_m2(piston_speed_m_s: float, law: CompactionLaw, rho_solid_kg_m3: float,
                               K: float, mu: float) -> dict:
     """Frictional heat flux into the wall just behind the zero-friction shock (the constant state
