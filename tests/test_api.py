@@ -164,7 +164,7 @@ def _break(run_dir, how):
     ("no profiles", "profiles.csv: not found"),
     ("ragged profiles", "profiles.csv: 39 rows are not one per frame and each of 10 slices"),
     ("text in profiles", "profiles.csv, line 4: not all numbers"),
-    ("short row", "profiles.csv, line 3: 12 fields, the header has 13"),
+    ("short row", "profiles.csv, line 3: 13 fields, the header has 14"),
     ("no z column", "profiles.csv: no column z_m"),
     ("empty profiles", "profiles.csv: empty"),
 ])

@@ -133,7 +133,9 @@ def test_outputs_add_only_their_columns_and_computes():
     s = rendered(scene(**quiet))
     assert s.dump_columns() == ["id", "type", "x", "y", "z", "radius"]
     s = rendered(scene(**{**quiet, "output__stress_profiles": True}))
-    assert "stress/atom" in s.compute_styles() and s.dump_columns()[6:] == [f"c_stress[{i}]" for i in range(1, 7)]
+    # the contact virial alone, with the masses and velocities that give the kinetic part about the slice's mean flow
+    assert "stress/atom" in s.compute_styles() and [c for c in s.named("compute") if c[1] == "virial"][0][3:] == ["stress/atom", "virial"]
+    assert s.dump_columns()[5:] == ["vx", "vy", "vz", "radius", "mass", *(f"c_virial[{i}]" for i in range(1, 7))]
     s = rendered(scene(**{**quiet, "output__wall_stress_profiles": True}))
     assert s.fix("tube")[-2:] == ["store_force", "yes"] and "stress/atom" not in s.compute_styles()
     assert s.dump_columns()[6:] == ["f_force_tube[1]", "f_force_tube[2]", "f_force_tube[3]"]
@@ -171,7 +173,7 @@ def test_explain_names_effects_reasons_and_commands(small_scene_file):
     assert proc.returncode == 0
     piston = proc.stdout.split("stage piston:")[1]
     assert "per_atom_stress" in piston and "output.stress_profiles = true" in piston
-    assert "compute stress all stress/atom" in piston
+    assert "compute virial all stress/atom virial" in piston
     assert "off: gravity" in piston
 
 

@@ -58,7 +58,8 @@ def test_the_contact_law_is_liggghts_hertz_with_its_damping_and_friction():
     assert region[2:9] == ["plane", "0.0", "0.0", "0.02", "0.0", "0.0", "-1.0"] and "move" in region
     assert s.fix("pistonwall")[3] == "wall/gran/region"
     # per-atom stress without the walls, as LIGGGHTS'
-    assert [c for c in s.named("compute") if c[1] == "stress"][0][3:] == ["stress/atom", "NULL", "ke", "pair"]
+    # the contact virial alone (no ke): the kinetic part is formed about the slice's mean flow in Python
+    assert [c for c in s.named("compute") if c[1] == "virial"][0][3:] == ["stress/atom", "NULL", "pair"]
 
 
 def test_frictionless_and_elastic_contacts_have_no_tangential_force_and_no_damping():

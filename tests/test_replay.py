@@ -24,7 +24,7 @@ def frame(step, szz):
     n = len(szz)
     cols = {"id": np.arange(1.0, n + 1), "type": np.ones(n), "x": np.zeros(n), "y": np.zeros(n),
             "z": 0.5e-3 + 1e-3 * np.arange(n), "radius": np.full(n, 4e-4),
-            **{f"c_stress[{k}]": np.zeros(n) for k in (1, 2, 4, 5, 6)}, "c_stress[3]": np.asarray(szz, float)}
+            **{f"c_virial[{k}]": np.zeros(n) for k in (1, 2, 4, 5, 6)}, "c_virial[3]": np.asarray(szz, float)}
     return Frame(step, None, np.array([[-1, 1], [-1, 1], [-1, 1]], float), cols)
 
 
@@ -52,7 +52,7 @@ def test_a_replay_that_agrees_reads_zero_and_one_that_does_not_reads_its_differe
 def test_no_per_atom_stress_compares_the_force_alone():
     bare = frame(120, [-1e-9] * 4)
     for k in range(1, 7):
-        del bare.columns[f"c_stress[{k}]"]
+        del bare.columns[f"c_virial[{k}]"]
     assert stress_difference(bare, bare, SECTION, np.linspace(0, 4e-3, 5)) is None
     run, half = log([100, 110], [1.0, 2.0]), log([100, 105, 110, 115, 120], [1.0, 2.0, 2.0, 2.2, 2.2])
     res = compare_replay(run, half, 100, 110, 120, bare, bare, SECTION, np.linspace(0, 4e-3, 5))

@@ -16,8 +16,9 @@ from tubedem.analysis.base import FrameAnalysis, Results
 from tubedem.slabs import slab_overlaps, slab_weights, sphere_slab_volume
 
 SECTION = CircularSection(diameter_m=0.02)
-STRESS = [f"c_stress[{k}]" for k in range(1, 7)]
+STRESS = [f"c_virial[{k}]" for k in range(1, 7)]
 WALL = [f"f_force_tube[{k}]" for k in range(1, 4)]
+RHO_S = 2500.0                      # grain density, kg/m^3
 
 
 def sphere_volume(r):
@@ -29,6 +30,7 @@ def make_frame(x, y, z, r, step=0, time_s=None, **extra):
     cols = {"id": np.arange(1.0, n + 1), "type": np.ones(n), "x": np.asarray(x, float),
             "y": np.asarray(y, float), "z": np.asarray(z, float), "radius": np.broadcast_to(r, (n,)).astype(float)}
     cols.update({k: np.asarray(v, float) for k, v in extra.items()})
+    cols.setdefault("mass", RHO_S * sphere_volume(cols["radius"]))
     return Frame(timestep=step, time_s=time_s, box=np.array([[-0.01, 0.01], [-0.01, 0.01], [0.0, 0.05]]),
                  columns=cols)
 
@@ -231,7 +233,7 @@ def test_results_shapes_times_and_csv(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["profiles.csv"]  # no temp file left
     with open(path, newline="") as fh:
         rows = list(csv.reader(fh))
-    assert rows[0] == "step,time_s,z_m,solid_fraction,sigma_zz_pa,sigma_rr_pa,pressure_pa,wall_normal_pa,wall_shear_pa,K,mu_mobilised,vz_m_s,count".split(",")
+    assert rows[0] == "step,time_s,z_m,solid_fraction,sigma_zz_pa,sigma_rr_pa,pressure_pa,wall_normal_pa,wall_shear_pa,K,mu_mobilised,vz_m_s,mean_flow_flux_pa,count".split(",")
     assert len(rows) == 1 + 3 * 10
     # the ratio columns are the ratios of the measured ones, NaN where the denominator is not compressive
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -252,13 +254,13 @@ def test_empty_slices_written_as_nan_velocity(tmp_path):
     res = SliceAverager(SECTION, [0.0, 0.01, 0.02]).run(frame).results
     path = write_profiles_csv(res, tmp_path / "p.csv")
     lines = path.read_text().splitlines()
-    assert lines[1].split(",")[-2:] == ["0.5", "1"]
-    assert lines[2].split(",")[1] == "nan" and lines[2].split(",")[-2:] == ["nan", "0"]
+    assert lines[1].split(",")[-3:] == ["0.5", "nan", "1"]         # vz, the mean flow's flux (no stress), count
+    assert lines[2].split(",")[1] == "nan" and lines[2].split(",")[-3:] == ["nan", "nan", "0"]
 
 
 def test_run_from_dump_files(tmp_path):
     frame = random_bed(50, seed=5)
-    names = ["id", "type", "x", "y", "z", "vx", "vy", "vz", "radius", *STRESS, *WALL]
+    names = ["id", "type", "x", "y", "z", "vx", "vy", "vz", "radius", "mass", *STRESS, *WALL]
     frame.columns["vx"] = frame.columns["vy"] = np.zeros(50)
     body = "\n".join(" ".join(repr(float(frame[n][i])) for n in names) for i in range(50))
     for step in (200, 100):
@@ -318,7 +320,10 @@ def test_threaded_and_prefetched_pass_gives_the_serial_results():
         assert got[1].results.steps == [0, 10, 20, 30, 40, 50]
         assert got[0].results.keys() == serial[0].results.keys()
         for name, value in serial[0].results.items():
-            assert np.array_equal(got[0].results[name], value, equal_nan=True), name
+            if isinstance(value, np.ndarray):
+                assert np.array_equal(got[0].results[name], value, equal_nan=True), name
+            else:
+                assert got[0].results[name] == value, name
 
     class Boom(FrameAnalysis):
         def _single_frame(self, frame):
@@ -358,5 +363,5 @@ def test_the_bed_picture_cuts_the_grains_the_axial_plane_meets(tmp_path):
     # a grain's circle of section, and its axial stress -S_zz/V (compression positive)
     cut = np.abs(y) < r
     np.testing.assert_allclose(c["r_m"], np.sqrt(r[cut] ** 2 - y[cut] ** 2))
-    np.testing.assert_allclose(c["value"], -fr["c_stress[3]"][cut] / (4 / 3 * np.pi * r[cut] ** 3))
+    np.testing.assert_allclose(c["value"], -fr["c_virial[3]"][cut] / (4 / 3 * np.pi * r[cut] ** 3))
     assert plot_bed_cut(fr, tmp_path / "cut.png", piston_z_m=0.05).stat().st_size > 5000

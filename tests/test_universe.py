@@ -22,8 +22,8 @@ SECTION = CircularSection(diameter_m=0.006)
 DT_S = 2.5e-7
 DENSITY_KG_M3 = 2500.0
 BOX = np.array([[-0.00315, 0.00315], [-0.00315, 0.00315], [-1e-4, 0.0125]])   # as a run's: 0.1 mm below the end plate
-COLUMNS = ["id", "type", "x", "y", "z", "vx", "vy", "vz", "radius",
-           *[f"c_stress[{k}]" for k in range(1, 7)], *[f"f_force_tube[{k}]" for k in range(1, 4)]]
+COLUMNS = ["id", "type", "x", "y", "z", "vx", "vy", "vz", "radius", "mass",
+           *[f"c_virial[{k}]" for k in range(1, 7)], *[f"f_force_tube[{k}]" for k in range(1, 4)]]
 STEPS = (0, 400, 800, 1200)
 # relative spacing of float32 numbers: rounding a float64 to float32 moves it by at most half of it
 F32_HALF_ULP = 2.0 ** -24
@@ -37,8 +37,9 @@ def _bed(n: int, seed: int):
     th = rng.uniform(0, 2 * np.pi, n)
     cols = {"id": rng.permutation(n) + 1.0, "type": rng.integers(1, 3, n).astype(float),
             "x": rho * np.cos(th), "y": rho * np.sin(th), "z": rng.uniform(r, 0.012 - r),
-            "vx": rng.normal(0, 0.01, n), "vy": rng.normal(0, 0.01, n), "vz": rng.normal(-0.05, 0.02, n), "radius": r}
-    cols.update({f"c_stress[{k}]": rng.normal(-1e-6, 1e-6, n) for k in range(1, 7)})
+            "vx": rng.normal(0, 0.01, n), "vy": rng.normal(0, 0.01, n), "vz": rng.normal(-0.05, 0.02, n), "radius": r,
+            "mass": 2500.0 * 4.0 / 3.0 * np.pi * r**3}
+    cols.update({f"c_virial[{k}]": rng.normal(-1e-6, 1e-6, n) for k in range(1, 7)})
     cols.update({f"f_force_tube[{k}]": rng.normal(0, 1e-2, n) for k in range(1, 4)})
     return cols
 
@@ -143,7 +144,7 @@ def test_frames_of_the_universe_are_dump_frames(dumps):
     np.testing.assert_array_equal(fr["z"], ts.positions[:, 2].astype(np.float64))
     ag = u.atoms[::3]
     sub = timestep_frame(ts, ag)
-    np.testing.assert_array_equal(sub["c_stress[3]"], ts.data["c_stress[3]"][::3])
+    np.testing.assert_array_equal(sub["c_virial[3]"], ts.data["c_virial[3]"][::3])
     assert sub.n_atoms == 100
 
 

@@ -25,12 +25,13 @@ def bed(seed: int, n: int = 40000, vperp=None, s_behind=(1.0e6, 1.2e6, 2.0e6)):
     x, y, z = rho * np.cos(th), rho * np.sin(th), rng.uniform(0.0, 0.04, n)
     b = np.floor((z - Z_FRONT) / BIN).astype(int)
     per_bin = np.bincount(b - b.min(), minlength=b.max() - b.min() + 1)[b - b.min()]
-    cols = {"id": np.arange(1.0, n + 1), "type": np.ones(n), "x": x, "y": y, "z": z, "radius": np.full(n, 2e-4)}
+    cols = {"id": np.arange(1.0, n + 1), "type": np.ones(n), "x": x, "y": y, "z": z, "radius": np.full(n, 2e-4),
+            "mass": np.full(n, 2500.0 * 4.0 / 3.0 * math.pi * 2e-4**3)}
     behind = z > Z_FRONT
     for k, s in enumerate(s_behind):
-        cols[f"c_stress[{k + 1}]"] = np.where(behind, -s * SECTION.area_m2 * BIN / per_bin, 0.0)
+        cols[f"c_virial[{k + 1}]"] = np.where(behind, -s * SECTION.area_m2 * BIN / per_bin, 0.0)
     for k in (4, 5, 6):
-        cols[f"c_stress[{k}]"] = np.zeros(n)
+        cols[f"c_virial[{k}]"] = np.zeros(n)
     v = (vperp or (lambda r, m: r.normal(0.0, 0.5, m)))
     cols["vx"], cols["vy"] = v(rng, n), v(rng, n)
     cols["vz"] = np.where(z > Z_FRONT - 0.002, -10.0, 0.0)
@@ -51,8 +52,13 @@ def test_cells_tile_the_section():
     assert cell(np.array([1e-3, -1e-3, 4e-3, -4e-3]), np.array([1e-4, 1e-4, -1e-4, -1e-4])).tolist() == [2, 3, 5, 4]
 
 
+def still(rng, m):
+    """No transverse velocity: the grains carry no kinetic stress about their cells' mean flow."""
+    return np.zeros(m)
+
+
 def test_deviators_behind_the_front_are_the_imposed_ones():
-    ws = analyse([bed(1), bed(2)])
+    ws = analyse([bed(1, vperp=still), bed(2, vperp=still)])
     r, s = ws.results, ws.summary()
     behind = r.xi_m > 0.003
     p = (1.0e6 + 1.2e6 + 2.0e6) / 3
@@ -100,11 +106,11 @@ def test_pick_frames_spreads_over_the_tracked_ones():
 def test_a_bin_is_averaged_over_the_frames_it_lies_in():
     """A frame whose piston is nearer the front contributes nothing beyond it: the bins there keep the
     full stress of the frame that covers them, not half of it."""
-    near = bed(6)
+    near = bed(6, vperp=still)
     keep = near.columns["z"] <= 0.03
     near = Frame(timestep=near.timestep, time_s=None, box=near.box,
                  columns={k: v[keep] for k, v in near.columns.items()})
-    far = bed(7)
+    far = bed(7, vperp=still)
     ws = WaveStructure(SECTION, {near.timestep: (Z_FRONT, 0.03), far.timestep: (Z_FRONT, 0.04)},
                        bin_m=BIN, behind_m=0.015, ahead_m=0.008, zone_m=0.002).run([near, far])
     r = ws.results

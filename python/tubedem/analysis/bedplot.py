@@ -1,8 +1,9 @@
 """A picture of the bed itself: the grains cut by the plane y = 0 through the tube axis, coloured by
 each grain's axial stress (or its axial velocity when the frames carry no stress).
 
-The per-grain axial stress is -S_zz / V_i from LIGGGHTS' stress/atom (compression positive, Pa), the
-per-grain share of the slice averages of Borg & Vogler section 3.2 (docs/theory.md 2.2). Each grain
+The per-grain axial stress is the contact part -W_zz / V_i of LIGGGHTS' stress/atom (compression
+positive, Pa; a single grain has no mean flow to take its kinetic part about), the per-grain share of
+the slice averages of Borg & Vogler section 3.2 (docs/theory.md 2.2). Each grain
 the plane cuts is drawn as its circle of section, radius sqrt(r^2 - y^2), at (z, x). Made headless
 with matplotlib; the run directory's VTK output (``output.vtk``) opens in OVITO and ParaView for
 anything more. Lengths in m (drawn in mm).
@@ -14,19 +15,21 @@ from pathlib import Path
 
 import numpy as np
 
+from tubedem.analysis.grain_stress import grain_contact_stress, stress_prefix
 from tubedem.io.dumps import Frame
 
 __all__ = ["bed_cut", "plot_bed_cut"]
 
 
-def bed_cut(frame: Frame) -> dict[str, np.ndarray]:
-    """The grains the plane y = 0 cuts: their z, x, radius of section, and the value drawn."""
+def bed_cut(frame: Frame, density_kg_m3: float | None = None) -> dict[str, np.ndarray]:
+    """The grains the plane y = 0 cuts: their z, x, radius of section, and the value drawn (``density_kg_m3``
+    only for an older run's frames, whose stress holds each grain's m v v)."""
     x, y, z, r = (np.asarray(frame[k], float) for k in ("x", "y", "z", "radius"))
     cut = np.abs(y) < r
     rc = np.sqrt(np.maximum(r[cut] ** 2 - y[cut] ** 2, 0.0))
-    if "c_stress[3]" in frame:
-        value = -np.asarray(frame["c_stress[3]"], float)[cut] / (4.0 / 3.0 * math.pi * r[cut] ** 3)
-        label = "grain axial stress -S_zz/V (Pa)"
+    if stress_prefix(frame) is not None:
+        value = grain_contact_stress(frame, 3, density_kg_m3)[cut] / (4.0 / 3.0 * math.pi * r[cut] ** 3)
+        label = "grain axial contact stress -W_zz/V (Pa)"
     elif "vz" in frame:
         value, label = np.asarray(frame["vz"], float)[cut], "grain axial velocity v_z (m/s)"
     else:
@@ -34,14 +37,15 @@ def bed_cut(frame: Frame) -> dict[str, np.ndarray]:
     return {"z_m": z[cut], "x_m": x[cut], "r_m": rc, "value": value, "label": np.array(label)}
 
 
-def plot_bed_cut(frame: Frame, path: str | Path, *, piston_z_m: float | None = None, title: str = "") -> Path:
+def plot_bed_cut(frame: Frame, path: str | Path, *, piston_z_m: float | None = None, title: str = "",
+                 density_kg_m3: float | None = None) -> Path:
     """Draw :func:`bed_cut` of ``frame`` into ``path`` (PNG), the piston face as a line."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from matplotlib.collections import EllipseCollection
 
-    c = bed_cut(frame)
+    c = bed_cut(frame, density_kg_m3)
     zmax = float(np.max(c["z_m"] + c["r_m"])) if c["z_m"].size else 1.0
     span = float(np.ptp(c["x_m"])) + 2 * float(np.max(c["r_m"], initial=0.0)) if c["x_m"].size else 1.0
     width = min(16.0, max(6.0, 2.0 + 6.0 * zmax / max(span, 1e-12) / 3.0))

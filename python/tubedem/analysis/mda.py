@@ -41,13 +41,15 @@ class SliceAnalysis(AnalysisBase):
     """
 
     def __init__(self, atoms, section, edges_m, *, time_per_step_s: float | None = None,
-                 stress: str = "c_stress", wall_force: str = "f_force_tube", verbose: bool = False):
+                 stress: str | None = None, wall_force: str = "f_force_tube", density_kg_m3: float | None = None,
+                 verbose: bool = False):
         self._atoms = atoms.atoms
         trajectory = self._atoms.universe.trajectory
         super().__init__(trajectory, verbose=verbose)
         if time_per_step_s is None:
             time_per_step_s = getattr(trajectory, "dt_s", None)
-        self._options = dict(stress=stress, wall_force=wall_force, time_per_step_s=time_per_step_s)
+        self._options = dict(stress=stress, wall_force=wall_force, time_per_step_s=time_per_step_s,
+                             density_kg_m3=density_kg_m3)
         self._section = section
         self._edges_m = SliceAverager(section, edges_m, **self._options).edges_m   # checked here, once
 

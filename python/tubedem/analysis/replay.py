@@ -15,6 +15,7 @@ import math
 import numpy as np
 
 from tubedem.analysis.base import Results
+from tubedem.analysis.grain_stress import stress_prefix
 from tubedem.analysis.slices import SliceAverager
 from tubedem.analysis.stability import thermo_rows
 from tubedem.io.dumps import Frame
@@ -40,7 +41,7 @@ def mean_piston_force_n(log: Log, start_step: int, end_step: int) -> float:
 def stress_difference(run_frame: Frame, replay_frame: Frame, section, edges_m) -> float | None:
     """RMS over the slices of the difference of the two frames' axial stress profiles, over the RMS
     of ``replay_frame``'s (the half step's); None when the dumps hold no per-atom stress."""
-    if "c_stress[3]" not in run_frame or "c_stress[3]" not in replay_frame:
+    if stress_prefix(run_frame) is None or stress_prefix(replay_frame) is None:
         return None
     a, b = (SliceAverager(section, edges_m).run(f).results["sigma_zz_pa"][0] for f in (run_frame, replay_frame))
     scale = math.sqrt(float(np.mean(b**2)))

@@ -221,13 +221,14 @@ def report_markdown(s: dict, plots: list[Path]) -> str:
         t = ws.get("transverse_velocity", {})
         rows += [f"| (sigma_zz - p)/p behind the front | {ws['szz_minus_p_over_p_behind']:.3f} |"
                  if ws.get("szz_minus_p_over_p_behind") is not None else None,
-                 f"| transverse velocity at the front: sd (m/s), KS p against a normal | {t['component_sd_m_s']:.3g}, "
-                 f"{t['ks_normal_p']:.2g} |" if "ks_normal_p" in t else None,
+                 f"| transverse velocity at the front: sd (m/s), KS D against a normal | {t['component_sd_m_s']:.3g}, "
+                 f"{t['ks_normal_statistic']:.3f} |" if "ks_normal_statistic" in t else None,
                  f"| axial momentum turned sideways at the front | {ws['sideways_momentum_share_front']:.3f} |"
                  if ws.get("sideways_momentum_share_front") is not None else None]
     walls = ", ".join(f"{k} {v:.1f} s" for k, v in s["stage_wall_time_s"].items() if v is not None)
     lines = [f"# tubedem run: {s['scene']}", "", head, "", "| quantity | value |", "|---|---|",
              *[r for r in rows if r], f"| wall time per stage | {walls} |", "",
+             *([f"Stresses: {s['stress_definition_text']}.", ""] if s.get("stress_definition_text") else []),
              *([_error_sentence(s), ""] if _error_sentence(s) else []),
              "Effects on in the piston stage: " + ", ".join(f"{k} ({v})" for k, v in s.get("effects", {}).items()), ""]
     lines += [f"![{p.stem}]({p.name})\n" for p in plots]
@@ -263,7 +264,7 @@ def _bed_picture(run_dir: Path, summary: dict) -> list[Path]:
     except (DumpError, OSError):
         return []
     face = piston_face_of_run(frame.timestep, summary)
-    return [plot_bed_cut(frame, run_dir / "bed_cut.png", piston_z_m=float(face),
+    return [plot_bed_cut(frame, run_dir / "bed_cut.png", piston_z_m=float(face), density_kg_m3=summary.get("density_kg_m3"),
                          title=f"{summary['scene']}: the bed cut through its axis, last frame (step {frame.timestep})")]
 
 

@@ -4,10 +4,12 @@ This is the averaging across the section of Borg & Vogler (section 3, eq. 2), wh
 mesoscale field over a column parallel to the compaction front so that the grain-scale result can
 be compared with a one-dimensional theory; here the column is a slab z_lo <= z <= z_hi of the tube.
 Each grain enters a slab with the fraction of its volume that lies inside it (exact spherical-cap
-geometry, :mod:`tubedem.slabs`), so slab stresses are -sum_i w_is S_i / V_slab with S_i the
-per-atom stress*volume of LIGGGHTS ``compute stress/atom`` (sign flipped to make compression
-positive) and V_slab = A dz; wall tractions are the wall forces on grains whose centre lies in the
-slab divided by the wall area P dz. :class:`SliceAverager` is a
+geometry, :mod:`tubedem.slabs`), so slab stresses are the contact virial -sum_i w_is W_i / V_slab
+(W_i the per-atom virial of ``compute stress/atom virial``, sign flipped to make compression
+positive; V_slab = A dz) plus the kinetic part about the slab's own mean velocity,
+sum_i w_is m_i (v_i - u_s)(v_i - u_s) / V_slab (:mod:`tubedem.analysis.grain_stress`): the mean
+flow's momentum flux rho u u is reported apart (``mean_flow_flux_pa``), not counted as stress.
+Wall tractions are the wall forces on grains whose centre lies in the slab divided by the wall area P dz. :class:`SliceAverager` is a
 :class:`~tubedem.analysis.base.FrameAnalysis` over dump frames; its :class:`SliceResults` hand
 their frames on one :class:`SliceProfile` at a time to the analyses of profiles (the wave tracker).
 Everything is SI.
@@ -23,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from tubedem.analysis.base import FrameAnalysis, Results
+from tubedem.analysis.grain_stress import binned_stress, stress_prefix
 from tubedem.io.atomic import write_csv_atomic
 from tubedem.io.dumps import Frame
 from tubedem.slabs import check_edges, check_radii, slab_overlaps
@@ -39,7 +42,8 @@ __all__ = [
 
 CSV_COLUMNS = (
     "step", "time_s", "z_m", "solid_fraction", "sigma_zz_pa", "sigma_rr_pa", "pressure_pa",
-    "wall_normal_pa", "wall_shear_pa", "K", "mu_mobilised", "vz_m_s", "wall_heat_flux_w_m2", "count",
+    "wall_normal_pa", "wall_shear_pa", "K", "mu_mobilised", "vz_m_s", "mean_flow_flux_pa", "wall_heat_flux_w_m2",
+    "count",
 )
 # the columns of a run with the default outputs (the run-directory contract of the walking skeleton)
 DEFAULT_COLUMNS = tuple(c for c in CSV_COLUMNS if c != "wall_heat_flux_w_m2")
@@ -50,11 +54,13 @@ RATIO_FIELDS = {"K": ("wall_normal_pa", "sigma_zz_pa"), "mu_mobilised": ("wall_s
 MEASURED_FIELDS = tuple(k for k in PROFILE_FIELDS if k not in RATIO_FIELDS)
 
 
-def total_virial_stress(frame: Frame, volume_m3: float, stress: str = "c_stress") -> np.ndarray:
-    """Compressive-positive 3x3 stress of the whole frame, -sum_i S_i / volume_m3, from stress/atom."""
-    s = [frame[f"{stress}[{k}]"].sum() for k in range(1, 7)]  # xx yy zz xy xz yz
+def total_virial_stress(frame: Frame, volume_m3: float, density_kg_m3: float | None = None) -> np.ndarray:
+    """Compressive-positive 3x3 stress of the whole frame over ``volume_m3``: the contact virial plus the
+    kinetic part about the frame's mean velocity (:func:`~tubedem.analysis.grain_stress.binned_stress`)."""
+    n = frame["radius"].size
+    s = binned_stress(frame, np.arange(n), np.zeros(n, np.int64), np.ones(n), 1, density_kg_m3).entries.sum(axis=0)
     tensor = np.array([[s[0], s[3], s[4]], [s[3], s[1], s[5]], [s[4], s[5], s[2]]])
-    return -tensor / volume_m3
+    return tensor / volume_m3
 
 
 @dataclass(frozen=True)
@@ -107,9 +113,13 @@ class SliceAverager(FrameAnalysis):
     For every frame and slice s (thickness dz_s, volume V_s = A dz_s, wall area P dz_s):
 
     * ``solid_fraction``: sum of sphere-slab volumes / V_s;
-    * ``sigma_zz_pa``, ``sigma_rr_pa``, ``pressure_pa``: -sum_i w_is S_i / V_s for the zz
-      component, the radial projection n.S.n (n the outward unit normal at the grain's (x, y)) and
-      (S_xx + S_yy + S_zz)/3, with w_is the volume fraction of grain i in s (compression positive);
+    * ``sigma_zz_pa``, ``sigma_rr_pa``, ``pressure_pa``: sum_i w_is T_is / V_s for the zz
+      component, the radial projection n.T.n (n the outward unit normal at the grain's (x, y)) and
+      the trace over 3, with w_is the volume fraction of grain i in s and T_is = -W_i + m_i (v_i -
+      u_s)(v_i - u_s) its contact virial plus its kinetic part about the slice's mass-weighted mean
+      velocity u_s (compression positive; :mod:`tubedem.analysis.grain_stress`). Older run directories,
+      whose frames hold the full ``c_stress`` (m v v with the full velocity), give the same stress;
+    * ``mean_flow_flux_pa``: rho_s u_z^2, the mean flow's axial momentum flux, left out of sigma_zz;
     * ``wall_normal_pa`` = sum -(F_wall . n) / (P dz_s) and ``wall_shear_pa`` = sum F_wall,z / (P dz_s)
       over grains whose centre is in s (shear positive when the wall pushes grains toward +z);
     * ``vz_m_s``: volume-fraction weighted mean axial velocity (NaN in empty slices);
@@ -119,17 +129,20 @@ class SliceAverager(FrameAnalysis):
 
     Results are (n_frames, n_slices) arrays plus ``timesteps``, ``times`` (s; from the dump's
     TIME item, else step*time_per_step_s, else NaN), ``z_centres_m``, ``edges_m``, ``dz_m``.
-    Quantities whose dump columns are missing (no ``stress`` or ``wall_force`` compute, no vz)
-    are NaN; x, y, z and radius are required.
+    Quantities whose dump columns are missing (no stress or ``wall_force`` compute, no vz)
+    are NaN; x, y, z and radius are required. ``density_kg_m3`` gives the grains' masses (a ``mass``
+    column takes precedence); ``results.stress_definition`` says which stress the frames gave (a key
+    of :data:`~tubedem.analysis.grain_stress.DEFINITIONS`).
     """
 
     results_class = SliceResults
 
-    def __init__(self, section, edges_m, *, stress: str = "c_stress",
+    def __init__(self, section, edges_m, *, density_kg_m3: float | None = None, stress: str | None = None,
                  wall_force: str = "f_force_tube", time_per_step_s: float | None = None):
         super().__init__()
         self.section = section
         self.edges_m = check_edges(edges_m)
+        self.density_kg_m3 = density_kg_m3
         self.stress = stress
         self.wall_force = wall_force
         self.time_per_step_s = time_per_step_s
@@ -145,6 +158,7 @@ class SliceAverager(FrameAnalysis):
         self._acc = {k: [] for k in MEASURED_FIELDS}
         self._steps: list[int] = []
         self._times: list[float] = []
+        self._definitions: set[str] = set()
 
     def _single_frame(self, frame: Frame):
         m = self.n_slices
@@ -161,18 +175,23 @@ class SliceAverager(FrameAnalysis):
         out = {"solid_fraction": solid_vol / self._v_slice}
 
         nx, ny = self.section.outward_normal(x, y)
-        st = {k: frame.get(f"{self.stress}[{k}]") for k in range(1, 7)}
+        prefix = self.stress or stress_prefix(frame)
+        if prefix is not None and f"{prefix}[1]" in frame:
+            bs = binned_stress(frame, i, s, w, m, self.density_kg_m3, prefix)
+            t = bs.entries                       # compressive-positive stress*volume per (grain, slab) entry
+            ni, nj = nx[i], ny[i]
 
-        def slab_stress(per_atom):
-            return -np.bincount(s, w * per_atom[i], minlength=m) / self._v_slice
+            def slab_stress(per_entry):
+                return np.bincount(s, per_entry, minlength=m) / self._v_slice
 
-        def have(*ks):
-            return all(st[k] is not None for k in ks)
-
-        out["sigma_zz_pa"] = slab_stress(st[3]) if have(3) else nan
-        out["sigma_rr_pa"] = (slab_stress(nx * nx * st[1] + ny * ny * st[2] + 2.0 * nx * ny * st[4])
-                              if have(1, 2, 4) else nan)
-        out["pressure_pa"] = slab_stress((st[1] + st[2] + st[3]) / 3.0) if have(1, 2, 3) else nan
+            out["sigma_zz_pa"] = slab_stress(t[:, 2])
+            out["sigma_rr_pa"] = slab_stress(ni * ni * t[:, 0] + nj * nj * t[:, 1] + 2.0 * ni * nj * t[:, 3])
+            out["pressure_pa"] = slab_stress((t[:, 0] + t[:, 1] + t[:, 2]) / 3.0)
+            out["mean_flow_flux_pa"] = bs.mean_flow[:, 2] / self._v_slice if bs.definition == "relative" else nan
+            self._definitions.add(bs.definition)
+        else:
+            for k in ("sigma_zz_pa", "sigma_rr_pa", "pressure_pa", "mean_flow_flux_pa"):
+                out[k] = nan
 
         centre = np.searchsorted(self.edges_m, z, side="right") - 1
         centre[z == self.edges_m[-1]] = m - 1
@@ -223,6 +242,8 @@ class SliceAverager(FrameAnalysis):
         res.dz_m = self._dz
         res.timesteps = np.array(self._steps, dtype=np.int64)
         res.times = np.array(self._times, dtype=np.float64)
+        defs = sorted(self._definitions)
+        res.stress_definition = defs[0] if len(defs) == 1 else ("mixed: " + ", ".join(defs) if defs else None)
         for k, rows in self._acc.items():
             dtype = np.int64 if k == "count" else np.float64
             res[k] = np.array(rows, dtype=dtype).reshape(len(rows), m)

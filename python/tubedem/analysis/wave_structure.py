@@ -9,9 +9,10 @@ them, evenly spread), :class:`WaveStructure` bins the grains by their axial dist
 ``xi = z - z_front`` (positive behind the front, on the piston's side; the piston moves toward -z), in bins of ``bin_m``, and
 across the section in ``sectors`` x 2 cells about the axis (two rings split at the radius that halves
 a disc of the section's area; each cell's area measured on a fine grid of the section). A cell's
-stress is -sum_i S_i / (A_cell bin), S_i the per-atom stress*volume of ``compute stress/atom`` of
-the grains whose centre is in the cell (compression positive); the section's is the same over the
-whole section. With p = (s_xx + s_yy + s_zz)/3, the deviators are s_zz - p (along the tube, the
+stress is sum_i T_i / (A_cell bin) over the grains whose centre is in the cell, T_i a grain's contact
+virial plus its kinetic part about the cell's mass-weighted mean velocity (compression positive;
+:mod:`tubedem.analysis.grain_stress`); the section's is the same over the whole section, about the
+section's mean velocity. With p = (s_xx + s_yy + s_zz)/3, the deviators are s_zz - p (along the tube, the
 direction of travel) and p - s_xx, p - s_yy (across it), each as the section value and the min and
 max over the cells. At the front (|xi| <= half the 10-90% thickness, at least one grain diameter),
 the transverse velocity components vx, vy are tested against a normal distribution and their
@@ -28,6 +29,7 @@ import numpy as np
 from scipy import stats
 
 from tubedem.analysis.base import FrameAnalysis
+from tubedem.analysis.grain_stress import binned_stress
 from tubedem.io.dumps import Frame
 
 __all__ = ["WaveStructure", "section_cells", "plot_structure", "STRUCTURE_CSV_COLUMNS"]
@@ -62,20 +64,23 @@ class WaveStructure(FrameAnalysis):
     plate (z = 0) and the piston."""
 
     def __init__(self, section, fronts_z_m: dict[int, tuple[float, float]], *, bin_m: float, behind_m: float,
-                 ahead_m: float, zone_m: float, sectors: int = 4, stress: str = "c_stress"):
+                 ahead_m: float, zone_m: float, sectors: int = 4, stress: str | None = None,
+                 density_kg_m3: float | None = None):
         super().__init__()
         self.section = section
         self.fronts = {int(k): (float(v[0]), float(v[1])) for k, v in fronts_z_m.items()}
         self.bin_m, self.behind_m, self.ahead_m, self.zone_m = float(bin_m), float(behind_m), float(ahead_m), float(zone_m)
         self.sectors = int(sectors)
         self.stress = stress
+        self.density_kg_m3 = density_kg_m3
         self._cell, self._areas = section_cells(section, self.sectors)
 
     def _prepare(self):
         n_bins = int(math.ceil((self.behind_m + self.ahead_m) / self.bin_m))
         self._edges = -self.ahead_m + self.bin_m * np.arange(n_bins + 1)     # xi from ahead to behind
         n_cells = 2 * self.sectors
-        self._s = np.zeros((n_bins, n_cells, 3))        # sum of -S_xx, -S_yy, -S_zz per bin and cell
+        self._s = np.zeros((n_bins, n_cells, 3))        # sum of T_xx, T_yy, T_zz per bin and cell
+        self._sec = np.zeros((n_bins, 3))                # the same per bin over the section
         self._count = np.zeros((n_bins, n_cells), np.int64)
         self._covered = np.zeros(n_bins, np.int64)       # frames in which the bin lies inside the bed
         self._vperp: list[np.ndarray] = []
@@ -96,11 +101,19 @@ class WaveStructure(FrameAnalysis):
         b = np.searchsorted(self._edges, xi, side="right") - 1
         ok = (b >= 0) & (b < len(self._edges) - 1) & np.isfinite(xi)
         c = self._cell(x[ok], y[ok])
+        n_bins, n_cells = self._count.shape
+        grains = np.nonzero(ok)[0]
+        ones = np.ones(grains.size)
+        try:
+            cells = binned_stress(frame, grains, b[ok] * n_cells + c, ones, n_bins * n_cells, self.density_kg_m3,
+                                  self.stress)
+            section = binned_stress(frame, grains, b[ok], ones, n_bins, self.density_kg_m3, self.stress)
+        except ValueError as exc:
+            raise ValueError(f"wave structure: {exc}") from None
         for k in range(3):
-            s = frame.get(f"{self.stress}[{k + 1}]")
-            if s is None:
-                raise ValueError(f"wave structure: the frames lack the per-atom stress {self.stress}[{k + 1}]")
-            np.add.at(self._s[..., k], (b[ok], c), -s[ok])
+            self._s[..., k] += np.bincount(b[ok] * n_cells + c, cells.entries[:, k],
+                                           minlength=n_bins * n_cells).reshape(n_bins, n_cells)
+            self._sec[:, k] += np.bincount(b[ok], section.entries[:, k], minlength=n_bins)
         np.add.at(self._count, (b[ok], c), 1)
         if all(v in frame for v in ("vx", "vy", "vz")):
             m = r**3                                  # mass up to a constant: only ratios are taken
@@ -120,7 +133,7 @@ class WaveStructure(FrameAnalysis):
         frames = np.where(self._covered > 0, self._covered, np.nan)[:, None]
         vol_cell = self._areas[None, :] * self.bin_m * frames               # m^3 summed over the frames
         cell_s = self._s / vol_cell[..., None]                              # bin x cell x (xx, yy, zz), Pa
-        sec_s = self._s.sum(axis=1) / (self.section.area_m2 * self.bin_m * frames)
+        sec_s = self._sec / (self.section.area_m2 * self.bin_m * frames)
         res.xi_m = 0.5 * (self._edges[:-1] + self._edges[1:])
         res.grains = self._count.sum(axis=1)
         res.frames_covering = self._covered.copy()
@@ -184,12 +197,14 @@ def _transverse(vxy: np.ndarray, vperp: np.ndarray) -> dict:
     if vxy.size < 20:
         return out
     mu, sd = float(vxy.mean()), float(vxy.std(ddof=1))
+    if not sd > 0:                  # every grain moves sideways alike (a bed in rigid motion): no distribution to test
+        return out
     ks_n = stats.kstest(vxy, "norm", args=(mu, sd))
     out.update({"component_mean_m_s": mu, "component_sd_m_s": sd,
                 "component_excess_kurtosis": float(stats.kurtosis(vxy)),
                 "ks_normal_statistic": float(ks_n.statistic), "ks_normal_p": float(ks_n.pvalue)})
     v = vperp[vperp > 0]
-    if v.size >= 20:
+    if v.size >= 20 and np.ptp(v) > 0:
         shape, _, scale = stats.gamma.fit(v, floc=0.0)
         ks_g = stats.kstest(v, "gamma", args=(shape, 0.0, scale))
         out.update({"magnitude_mean_m_s": float(v.mean()), "gamma_shape": float(shape), "gamma_scale_m_s": float(scale),

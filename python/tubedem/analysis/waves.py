@@ -97,7 +97,8 @@ class WaveTracker(FrameAnalysis):
 
     def _prepare(self):
         self._acc = {k: [] for k in ("time_s", "piston_m", "front_m", "behind_pa", "thickness_m", "used",
-                                     "phi_behind", "phi_ahead", "vz_behind", "sigma_zz_behind")}
+                                     "phi_behind", "phi_ahead", "vz_behind", "sigma_zz_behind",
+                                     "mean_flow_flux_behind")}
 
     @staticmethod
     def _front(x, f, target):
@@ -154,6 +155,7 @@ class WaveTracker(FrameAnalysis):
         acc["phi_ahead"].append(med("solid_fraction", ahead))
         acc["vz_behind"].append(med("vz_m_s", behind_all))
         acc["sigma_zz_behind"].append(med("sigma_zz_pa", behind_all))
+        acc["mean_flow_flux_behind"].append(med("mean_flow_flux_pa", behind_all))
 
     def _conclude(self):
         res, acc, nan = self.results, self._acc, math.nan
@@ -185,6 +187,7 @@ class WaveTracker(FrameAnalysis):
 
         res.behind_median_pa = med("behind_pa")
         res.sigma_zz_behind_pa = med("sigma_zz_behind")
+        res.mean_flow_flux_behind_pa = med("mean_flow_flux_behind")     # rho u^2, not in sigma_zz
         res.phi_behind = med("phi_behind")
         res.phi_ahead = med("phi_ahead")
         res.particle_velocity_m_s = -med("vz_behind")        # the piston pushes toward -z
@@ -205,6 +208,7 @@ class WaveTracker(FrameAnalysis):
         return {"wave_field": r.field, "wave_level": r.level, "wave_frames_used": r.frames_used,
                 "wave_speed_m_s": f(r.us_m_s), "wave_speed_stderr_m_s": f(r.us_stderr_m_s),
                 "wave_behind_pa": f(r.behind_median_pa), "wave_sigma_zz_behind_pa": f(r.sigma_zz_behind_pa),
+                "wave_mean_flow_flux_behind_pa": f(r.mean_flow_flux_behind_pa),
                 "wave_solid_fraction_behind": f(r.phi_behind), "wave_solid_fraction_ahead": f(r.phi_ahead),
                 "wave_particle_velocity_m_s": f(r.particle_velocity_m_s),
                 "wave_thickness_m": f(r.thickness_median_m), "wave_rise_time_s": f(rise),

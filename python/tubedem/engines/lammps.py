@@ -155,9 +155,10 @@ def render_piston(scene: Scene, values: dict) -> str:
         body.append(f"fix gravity all gravity {scene.pour.gravity_m_s2!r} vector 0.0 0.0 -1.0")
     body += ["fix integr all nve/sphere", ""]
     if "per_atom_stress" in on:
-        body += ["# per-atom stress times volume (Pa m^3, negative in compression), kinetic and pair parts: the",
-                 "# wall contacts left out, as LIGGGHTS' compute stress/atom leaves them",
-                 "compute stress all stress/atom NULL ke pair"]
+        body += ["# per-atom contact virial times volume (Pa m^3, negative in compression), as inputs/inc.stress:",
+                 "# no kinetic term (tubedem forms it about the slice's mean flow from the dumped velocities);",
+                 "# the wall contacts left out, as LIGGGHTS' compute stress/atom leaves them",
+                 "compute virial all stress/atom NULL pair"]
     if "wall_forces" in on:
         body += ["# wall force totals on the grains along z (N), from the walls' per-atom contact forces",
                  "compute end_force  all reduce sum f_bottom[4]",

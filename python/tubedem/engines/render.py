@@ -131,6 +131,8 @@ def profile_columns(on: dict) -> list[str]:
     if "sigma_zz_pa" in cols and "wall_normal_pa" in cols:      # the per-slice K and mu_mob
         at = cols.index("wall_shear_pa") + 1
         cols[at:at] = ["K", "mu_mobilised"]
+    if "sigma_zz_pa" in cols and "vz_m_s" in cols:              # the mean flow's flux, left out of the stress
+        cols.insert(cols.index("vz_m_s") + 1, "mean_flow_flux_pa")
     return cols + ["count"]
 
 

@@ -20,6 +20,7 @@ import numpy as np
 from tubedem import __version__
 from tubedem.analysis.base import run_analyses
 from tubedem.analysis.friction import fit_friction_length, window_table
+from tubedem.analysis.grain_stress import DEFINITIONS
 from tubedem.analysis.friction_error import bootstrap, dominant_part, error_parts, estimate, uniformity
 from tubedem.analysis.slices import SliceAverager, write_profiles_csv
 from tubedem.analysis.stability import GrainMaterial, InstrumentAnalysis, Instruments, Limits, StabilitySetup, thermo_rows
@@ -76,7 +77,8 @@ class Measurements:
         on = active_effects(s, "piston")
         lid = self.bed.lid_z_m
         n_sl = max(1, int(round(lid / s.slice_width_m)))
-        slicer = SliceAverager(self.section, np.linspace(0.0, lid, n_sl + 1), time_per_step_s=self.bed.dt_s)
+        slicer = SliceAverager(self.section, np.linspace(0.0, lid, n_sl + 1), density_kg_m3=s.material.density_kg_m3,
+                               time_per_step_s=self.bed.dt_s)
         instruments = InstrumentAnalysis(self._stability_setup(on), self.piston.log) \
             if "stability_instruments" in on else None
         files = frame_files(self.out / "dumps")
@@ -174,7 +176,8 @@ class Measurements:
         zone = max(0.5 * float(waves.thickness_median_m), d) if math.isfinite(waves.thickness_median_m) else d
         ahead = max(d, min(4.0 * zone, max(z_f for z_f, _ in fronts.values())))
         ws = WaveStructure(self.section, fronts, bin_m=max(self.scene.slice_width_m, 0.5 * d),
-                           behind_m=max(behind, 2.0 * zone), ahead_m=ahead, zone_m=zone)
+                           behind_m=max(behind, 2.0 * zone), ahead_m=ahead, zone_m=zone,
+                           density_kg_m3=self.scene.material.density_kg_m3)
         files = [f for f in frame_files(self.out / "dumps") if frame_step(f) in fronts]
         ws.run(iter_dumps(files))
         write_csv_atomic(self.out / "wave_structure.csv", STRUCTURE_CSV_COLUMNS, ws.rows())
@@ -316,6 +319,8 @@ class Measurements:
             "piston_force_final_n": float(log.column("F_pist")[-1]),
             **(self._forces() if "wall_forces" in on else {}),
             **self._quasi_static(),
+            "stress_definition": res.get("stress_definition"),
+            "stress_definition_text": DEFINITIONS.get(res.get("stress_definition"), None),
             "frames": int(len(res.timesteps)),
             "slices": int(len(res.z_centres_m)),
             "slice_width_m": float(res.dz_m[0]),
