@@ -2,6 +2,7 @@
 input exactly when it is on (checked on the parsed commands, not on substrings)."""
 from __future__ import annotations
 
+import re
 import tomllib
 
 import pytest
@@ -9,10 +10,12 @@ import pytest
 from conftest import SMALL_SCENE, run_cli
 from lmpscript import ROOT, Script
 from tubedem.engines.effects import EFFECTS, active_effects
+from tubedem.engines.includes import include_files
 from tubedem.engines.render import render_stage
 from tubedem.scene import from_dict, load
 from tubedem.errors import SceneError
 from tubedem.engines.stages import nominal_values
+from tubedem.engines.tube import TUBES
 
 
 def scene(**edits):
@@ -166,6 +169,21 @@ def test_committed_inputs_are_the_rendered_default_scene():
     for stage, values in nominal_values(sc).items():
         assert (ROOT / "inputs" / f"in.{stage}").read_text() == render_stage(sc, stage, values), \
             f"inputs/in.{stage} is stale: run `tubedem render inputs/scenes/default.toml`"
+
+
+def test_committed_include_files_are_the_packages():
+    """inputs/inc.* are a copy of the package's include files (tubedem/data/inputs), the only source."""
+    package = {f.name: f.read_text() for f in include_files()}
+    committed = {p.name: p.read_text() for p in (ROOT / "inputs").glob("inc.*")}
+    assert len(package) == 22 and "inc.domain" in package
+    assert sorted(committed) == sorted(package), \
+        "inputs/inc.* are not the package's include files: run `tubedem render inputs/scenes/default.toml`"
+    for name, text in package.items():
+        assert committed[name] == text, f"inputs/{name} is stale: run `tubedem render inputs/scenes/default.toml`"
+    every = {e.include for e in EFFECTS if e.include} | {t.wall_forces_include for t in TUBES.values()}
+    assert every <= set(package)
+    for script in (ROOT / "inputs").glob("in.*"):
+        assert set(re.findall(r"^include inputs/(\S+)$", script.read_text(), re.M)) <= set(package), script.name
 
 
 def test_explain_names_effects_reasons_and_commands(small_scene_file):

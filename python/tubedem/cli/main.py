@@ -124,7 +124,9 @@ def _cmd_explain(args) -> int:
 
 
 def _cmd_render(args) -> int:
-    """Render the three stage scripts of a scene for its nominal bed (what inputs/ holds)."""
+    """Render the three stage scripts of a scene for its nominal bed and copy the include files
+    beside them (what inputs/ holds)."""
+    from tubedem.engines.includes import write_includes
     from tubedem.engines.render import write_stage
     from tubedem.engines.stages import nominal_values
     from tubedem.scene import load
@@ -135,6 +137,8 @@ def _cmd_render(args) -> int:
         out.mkdir(parents=True, exist_ok=True)
         for stage, values in nominal_values(scene).items():
             print(write_stage(scene, stage, values, out / f"in.{stage}"))
+        includes = write_includes(out)
+        print(f"{out}/inc.* ({len(includes)} include files)")
     except OSError as exc:
         if isinstance(exc, BrokenPipeError):
             raise
@@ -190,7 +194,8 @@ def build_parser() -> argparse.ArgumentParser:
     e.set_defaults(func=_cmd_explain)
     g = sub.add_parser("render", help="write the stage scripts of a scene for its nominal bed")
     g.add_argument("scene")
-    g.add_argument("--out", default="inputs", help="directory for in.pour, in.perturb, in.piston (default inputs)")
+    g.add_argument("--out", default="inputs",
+                   help="directory for in.pour, in.perturb, in.piston and the include files inc.* (default inputs)")
     g.set_defaults(func=_cmd_render)
     s = sub.add_parser("schema", help="print every scene key as a markdown table")
     s.set_defaults(func=_cmd_schema)

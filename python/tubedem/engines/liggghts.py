@@ -1,9 +1,9 @@
 """Run LIGGGHTS stages as subprocesses in three steps, as ASE's file-I/O calculators: write, execute, read.
 
-A :class:`Stage` is the input of one LIGGGHTS run (its script, rendered or a file of inputs/,
-and ``-var`` overrides) and is never written to. ``Liggghts.write_input`` copies the include
-files of inputs/ into the run directory (so that it holds exactly what ran), writes the stage's
-script and a shell script that repeats the stage by hand; ``execute`` launches it through a
+A :class:`Stage` is the input of one LIGGGHTS run (its rendered script and ``-var`` overrides)
+and is never written to. ``Liggghts.write_input`` copies the include files (package data,
+includes.py) into the run directory's inputs/ (so that it holds exactly what ran), writes the
+stage's script and a shell script that repeats the stage by hand; ``execute`` launches it through a
 :class:`LaunchProfile`, which owns the executable, the process count under ``mpirun`` and the
 pseudo-terminal, streaming the screen output into a progress bar when asked; ``read_results``
 parses the stage's log into a :class:`StageResult` (log, wall time, return status and the error
@@ -33,11 +33,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
+from tubedem.engines.includes import write_includes
 from tubedem.errors import EngineError, EngineMissing, UnstableRun, signal_name
 from tubedem.io.logs import Log, ThermoStream, read_log
 
-REPO_ROOT = Path(os.environ.get("TUBEDEM_ROOT", Path(__file__).resolve().parents[3]))
-INPUTS_DIR = REPO_ROOT / "inputs"
 GRACE_S = 5.0            # from SIGTERM to SIGKILL of the engine's session
 # LIGGGHTS errors that are the bed blowing up, not the engine failing
 BLOW_UP = re.compile(r"lost atoms|out of range atoms|non-numeric|simulation unstable|atom types must start from 1",
@@ -51,13 +50,13 @@ def liggghts_executable() -> str | None:
 
 @dataclass(frozen=True)
 class Stage:
-    """One LIGGGHTS run: ``script`` (rendered, or a file of inputs/) with ``-var`` overrides."""
+    """One LIGGGHTS run: the rendered ``script_text``, written as inputs/<script>, with ``-var`` overrides."""
 
     name: str
     script: str
     variables: dict[str, object] = field(default_factory=dict)
     total_steps: int | None = None      # for the progress bar
-    script_text: str | None = None      # a rendered script; None: inputs/<script> as it is
+    script_text: str = field(kw_only=True)
 
 
 @dataclass(frozen=True)
@@ -242,12 +241,8 @@ class Liggghts:
         """The stage's files in the run directory; returns the command that runs it."""
         dest = self.run_dir / "inputs"
         dest.mkdir(parents=True, exist_ok=True)
-        for f in sorted(INPUTS_DIR.glob("inc.*")):
-            shutil.copy2(f, dest / f.name)
-        if stage.script_text is not None:
-            (dest / stage.script).write_text(stage.script_text)
-        else:
-            shutil.copy2(INPUTS_DIR / stage.script, dest / stage.script)
+        write_includes(dest)
+        (dest / stage.script).write_text(stage.script_text)
         (self.run_dir / "logs").mkdir(exist_ok=True)
         args = ["-in", f"inputs/{stage.script}", "-log", f"logs/log.{stage.name}"]
         for k, v in stage.variables.items():

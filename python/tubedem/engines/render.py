@@ -1,10 +1,10 @@
 """Render the LIGGGHTS input script of each stage from a scene and the effects it calls for.
 
 The script declares every value as ``variable X index value`` (so ``-var X ...`` overrides it by
-hand), then composes the stage from the include files of inputs/, the walls and pour region of
+hand), then composes the stage from the include files (includes.py), the walls and pour region of
 the tube's shape (tube.py) and the contact models of the active effects (effects.py): nothing an
 effect that is off would add appears in it. The scripts in inputs/ are this renderer's output for
-the default scene (``tubedem render``), so the files a user runs by hand and the ones a run
+the default scene, beside a copy of the include files (``tubedem render``), so the files a user runs by hand and the ones a run
 writes cannot drift apart (a test checks it).
 """
 from __future__ import annotations
@@ -13,6 +13,7 @@ import re
 from pathlib import Path
 
 from tubedem.engines.effects import BY_NAME, EFFECTS, active_effects
+from tubedem.engines.includes import include_text
 from tubedem.engines.tube import TUBES, tube_commands
 from tubedem.errors import SceneError
 from tubedem.io.dumps import COLUMNS_FILE
@@ -313,11 +314,9 @@ def explain(scene: Scene) -> str:
 
 
 def _effect_commands(e) -> list[str]:
-    from tubedem.engines.liggghts import INPUTS_DIR
-
     cmds = []
     if e.include:
-        text = (INPUTS_DIR / e.include).read_text()
+        text = include_text(e.include)
         cmds += [l for l in text.replace("&\n", " ").splitlines() if l.strip() and not l.startswith("#")]
     if e.pair_model:
         cmds.append(f"(pair_style gran and wall/gran) ... {e.pair_model}")
