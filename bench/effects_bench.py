@@ -25,6 +25,7 @@ from tubedem.run.pipeline import Run  # noqa: E402
 from tubedem.engines.render import render_stage  # noqa: E402
 from tubedem.scene import from_dict  # noqa: E402
 from tubedem.engines.stages import piston_values  # noqa: E402
+from tubedem.io.atomic import json_text, write_json_atomic  # noqa: E402
 
 
 def variant(base: dict, **edits) -> dict:
@@ -91,8 +92,8 @@ def main() -> int:
               "median_loop_time_s": med,
               "time_per_step_us": {k: 1e6 * v / args.steps for k, v in med.items()},
               "ratio_to_minimal": {k: v / ref for k, v in med.items()}}
-    (ROOT / "bench" / "effects.json").write_text(json.dumps(result, indent=2) + "\n")
-    print(json.dumps(result, indent=2))
+    write_json_atomic(ROOT / "bench" / "effects.json", result, indent=2)
+    print(json_text(result, indent=2))
     shutil.rmtree(work, ignore_errors=True)
     return 0
 

@@ -37,6 +37,7 @@ sys.path.insert(0, str(ROOT / "python"))
 from tubedem.scene import load  # noqa: E402
 from tubedem.study.sweep import Sweep, plan  # noqa: E402
 from tubedem.timestep import rayleigh_time_s  # noqa: E402
+from tubedem.io.atomic import write_json_atomic  # noqa: E402
 
 ENGINES = ("liggghts", "lammps")
 DEMO = ROOT / "inputs" / "scenes" / "default.toml"
@@ -205,7 +206,7 @@ def main() -> int:
         res["physics"] = physics(args)
     if args.throughput:
         res["throughput"] = throughput(args)
-    path.write_text(json.dumps(res, indent=1, default=str) + "\n")
+    write_json_atomic(path, res, indent=1, default=str)
     report(res)
     return 0
 

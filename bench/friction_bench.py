@@ -34,6 +34,7 @@ from tubedem.analysis.friction import window_table  # noqa: E402
 from tubedem.analysis.friction_error import bootstrap, dominant_part, error_parts, seed_interval  # noqa: E402
 from tubedem.analysis.robustness import analysis_variations  # noqa: E402
 from tubedem.study.sweep import Sweep, plan  # noqa: E402
+from tubedem.io.atomic import write_json_atomic  # noqa: E402
 from mobilisation_bench import BASE, fit_mu_eff, slices_of, smooth_min  # noqa: E402
 
 HOLD = {"piston.hold_frames": [4], "output.fit_frames": [4]}
@@ -112,8 +113,8 @@ def main() -> int:
                 else:
                     print(f"{label} {p.label}: {p.status} {p.error}", file=sys.stderr)
     wall = time.perf_counter() - t0
-    (ROOT / "bench" / "friction.json").write_text(json.dumps(
-        {"rows": rows, "mu_eff": {"mu_sat": mu_sat, "n": n_exp}, "wall_s": wall}, indent=1, default=str) + "\n")
+    write_json_atomic(ROOT / "bench" / "friction.json",
+                      {"rows": rows, "mu_eff": {"mu_sat": mu_sat, "n": n_exp}, "wall_s": wall}, indent=1, default=str)
     write_report(rows, (mu_sat, n_exp), wall, args.seeds)
     return 0
 

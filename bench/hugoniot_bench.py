@@ -34,6 +34,7 @@ import tubedem  # noqa: E402
 from tubedem.study.hugoniot import hugoniot, runs_of_sweep, write_hugoniot  # noqa: E402
 from tubedem.study.law import measure_law, write_law  # noqa: E402
 from tubedem.study.sweep import Sweep, plan  # noqa: E402
+from tubedem.io.atomic import write_json_atomic  # noqa: E402
 
 LAW = ROOT / "bench" / "scenes" / "hugoniot_law.toml"
 SPEEDS_M_S = (2.5, 5.0, 7.5, 10.0, 15.0, 20.0)
@@ -116,8 +117,8 @@ def main() -> int:
             Sweep(bed.points(2, speeds=(20.0,)), d).run(jobs=jobs)
             timing[jobs] = time.perf_counter() - t1
             shutil.rmtree(d, ignore_errors=True)
-    (ROOT / "bench" / f"hugoniot{bed.suffix}.json").write_text(json.dumps({**h, "runs_wall_s": wall, "failed": [
-        {"label": p.label, "status": p.status, "error": p.error} for p in failed], "jobs_wall_s": timing}, indent=1) + "\n")
+    write_json_atomic(ROOT / "bench" / f"hugoniot{bed.suffix}.json", {**h, "runs_wall_s": wall, "failed": [
+        {"label": p.label, "status": p.status, "error": p.error} for p in failed], "jobs_wall_s": timing}, indent=1)
     for name in ("hugoniot_us_up", "hugoniot_stress_density"):
         if (out / f"{name}.png").is_file():
             shutil.copy(out / f"{name}.png", ROOT / "bench" / "figures" / f"{name}{bed.suffix}.png")

@@ -46,6 +46,7 @@ from tubedem.run.probe import replay_window, step_halving_replay  # noqa: E402
 from tubedem.run.rundir import RunDir  # noqa: E402
 from tubedem.scene import from_dict  # noqa: E402
 from tubedem.study import toml_text  # noqa: E402
+from tubedem.io.atomic import write_json_atomic  # noqa: E402
 
 GLASS_SOFT = {"density_kg_m3": 2500.0, "youngs_modulus_pa": 6.3e9, "poisson_ratio": 0.22, "restitution": 0.5}
 FAULT = {"scene": {"name": "fault", "seed": 15485863}, "material": GLASS_SOFT,
@@ -113,7 +114,7 @@ def build_bed(data: dict, out: Path) -> float:
     bed = run.packing()
     run.dir.save_state(bed, run.ctx.wall, run.ctx.steps)
     wall = time.perf_counter() - t0
-    stamp.write_text(json.dumps({"wall_s": wall}))
+    write_json_atomic(stamp, {"wall_s": wall}, indent=None)
     return wall
 
 
@@ -162,7 +163,7 @@ def piston_run(data: dict, bed_dir: Path, out: Path, dt_fraction: float, replay:
         res = piston(ctx, bed)
     except TubedemError as exc:
         rec = {"dt": dt_fraction, "failed": f"{exc.__class__.__name__}: {exc}", "bench_wall_s": time.perf_counter() - t0}
-        cache.write_text(json.dumps(rec))
+        write_json_atomic(cache, rec, indent=None)
         return rec
     probe = elastic_probe(sc, out, bed, res) if replay else {"drift": None, "wall_s": 0.0}
     rp = step_halving_replay(sc, out, bed, res)          # the run's hook before its measurements
@@ -172,7 +173,7 @@ def piston_run(data: dict, bed_dir: Path, out: Path, dt_fraction: float, replay:
     rec["dt"] = dt_fraction
     shutil.rmtree(out / "dumps", ignore_errors=True)
     rec["bench_wall_s"] = time.perf_counter() - t0
-    cache.write_text(json.dumps(rec))
+    write_json_atomic(cache, rec, indent=None)
     return rec
 
 

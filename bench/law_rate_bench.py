@@ -36,6 +36,7 @@ import tubedem  # noqa: E402
 from tubedem.study.hugoniot import continuum_shock  # noqa: E402
 from tubedem.study.law import measure_law  # noqa: E402
 from tubedem.study.sweep import Sweep, plan  # noqa: E402
+from tubedem.io.atomic import write_json_atomic  # noqa: E402
 
 BEDS = {  # name: (scene, bed length m, piston speeds m/s)
     "short": (ROOT / "bench" / "scenes" / "law_rate.toml", 0.020, (5.0, 1.5, 0.5, 0.15)),
@@ -93,9 +94,9 @@ def main() -> int:
             laws.append(measure_bed(bed, scene, length_m, u, out, args, points, wall))
     laws = [e for e in laws if e]
     rates = shock_rates(ROOT / "results" / "hugoniot_long" / "runs")
-    (ROOT / "bench" / "law_rate.json").write_text(json.dumps(
-        {"laws": laws, "shock_strain_rate_per_s": {f"{u:g}": v for u, v in rates.items()}, "sweep_wall_s": wall},
-        indent=1) + "\n")
+    write_json_atomic(ROOT / "bench" / "law_rate.json",
+                      {"laws": laws, "shock_strain_rate_per_s": {f"{u:g}": v for u, v in rates.items()}, "sweep_wall_s": wall},
+                      indent=1)
     figure(laws, points)
     report(laws, rates, wall, args.seeds)
     return 0

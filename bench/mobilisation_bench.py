@@ -15,7 +15,6 @@ Usage: .venv/bin/python bench/mobilisation_bench.py [--seeds 3] [--jobs 2] [--ho
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 import time
@@ -31,6 +30,7 @@ sys.path.insert(0, str(ROOT / "python"))
 import tubedem  # noqa: E402
 from tubedem.analysis.friction_error import bootstrap, dominant_part, error_parts, window_table  # noqa: E402
 from tubedem.study.sweep import Sweep, plan  # noqa: E402
+from tubedem.io.atomic import write_json_atomic  # noqa: E402
 
 BASE = ROOT / "bench" / "scenes" / "mobilisation_base.toml"
 FAMILIES = {          # label -> grid of one (or two) keys around the base bed
@@ -98,7 +98,7 @@ def main() -> int:
             else:
                 print(f"{label} {p.label}: {p.status} {p.error}", file=sys.stderr)
     wall = time.perf_counter() - t0
-    (ROOT / "bench" / "mobilisation.json").write_text(json.dumps({"rows": rows, "wall_s": wall}, indent=1) + "\n")
+    write_json_atomic(ROOT / "bench" / "mobilisation.json", {"rows": rows, "wall_s": wall}, indent=1)
     write_report(rows, wall, args.seeds, args.hold)
     return 0
 

@@ -29,6 +29,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "python"))
 
 from tubedem.engines.liggghts import LaunchProfile, Liggghts, Stage  # noqa: E402
+from tubedem.io.atomic import json_text, write_json_atomic  # noqa: E402
 
 
 def fresh_copy(run: Path, dest: Path) -> Path:
@@ -97,8 +98,8 @@ def main() -> int:
     path = ROOT / "bench" / "overhead.json"
     kept = json.loads(path.read_text()) if path.is_file() else {}      # the scenes not run this time stay
     report = {**{k: v for k, v in kept.items() if k not in report}, **report}
-    path.write_text(json.dumps(report, indent=1) + "\n")
-    print(json.dumps(report, indent=1))
+    write_json_atomic(path, report, indent=1)
+    print(json_text(report, indent=1))
     return 0
 
 

@@ -19,7 +19,6 @@ with --pour-max-time (simulated seconds), and the result says whether it was at 
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import re
@@ -44,6 +43,7 @@ from tubedem.packing.shrink import max_overlap_over_radius, pour_radius_m, shrin
 from tubedem.engines.stages import next_prime
 from tubedem.packing.relaxation import relax  # noqa: E402
 from tubedem.timestep import rayleigh_time_s  # noqa: E402
+from tubedem.io.atomic import write_json_atomic  # noqa: E402
 
 # The pipeline's pour sizing (python/tubedem/stages.py); repeated here so that the bench does not
 # depend on a scene file.
@@ -199,7 +199,7 @@ def main(argv=None) -> int:
               f"smallest radius", flush=True)
     out["load_average_at_end"] = os.getloadavg()
     if a.json:
-        a.json.write_text(json.dumps(out, indent=2) + "\n")
+        write_json_atomic(a.json, out, indent=2)
     return 0
 
 

@@ -30,6 +30,9 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "python"))
+from tubedem.io.atomic import write_json_atomic  # noqa: E402
+
 SCENE = ROOT / "inputs" / "scenes" / "default.toml"
 # name -> the [pour] keys of the variant; "auto" is the pour as it was (LIGGGHTS' split, rest at 2 mm/s)
 VARIANTS = {"auto": {"processor_grid": '"auto"'},
@@ -159,7 +162,7 @@ def main() -> int:
             print(f"{grid:6s} seed {seed}: pour {stats['pour_wall_s']:.1f} s, {stats['pour_steps']} steps, "
                   f"phi_poured {stats['poured_solid_fraction']:.4f}", flush=True)
     summary = summarise(rows)
-    (ROOT / "bench" / "pour.json").write_text(json.dumps({"rows": rows, "summary": summary}, indent=1) + "\n")
+    write_json_atomic(ROOT / "bench" / "pour.json", {"rows": rows, "summary": summary}, indent=1)
     (ROOT / "bench" / "POUR.md").write_text(markdown(summary, args.seeds))
     print(markdown(summary, args.seeds))
     return 0

@@ -22,7 +22,6 @@ Usage: .venv/bin/python bench/regime_bench.py [--seeds 5] [--jobs 1] [--speeds 0
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 import time
@@ -39,6 +38,7 @@ from tubedem.study.law import measure_law, read_law_table, write_law  # noqa: E4
 from tubedem.study.predict import calibrate, predict  # noqa: E402
 from tubedem.study.regime import FLOOR_OF_PRELOAD, run_regime, summarise  # noqa: E402
 from tubedem.study.sweep import Sweep, plan  # noqa: E402
+from tubedem.io.atomic import write_json_atomic  # noqa: E402
 
 SCENE = ROOT / "bench" / "scenes" / "regime_preloaded.toml"
 LAW_SCENE = ROOT / "bench" / "scenes" / "law_preloaded.toml"
@@ -161,14 +161,10 @@ def main() -> int:
             zr, _ = regime_of(zruns, zlaw, preload_pa=ref)
             out["zero_load"][f"{ref:g}"] = {"summary": summarise(zr), "runs": [r.as_dict() for r in zr]}
         out["zero_load_left_out"] = zleft
-    (ROOT / "bench" / "regime.json").write_text(json.dumps(out, indent=1, default=_finite) + "\n")
+    write_json_atomic(ROOT / "bench" / "regime.json", out, indent=1)
     figure(out)
     report(out, args.seeds)
     return 0
-
-
-def _finite(v):
-    return None if isinstance(v, float) and not math.isfinite(v) else v
 
 
 def _pm(m, s, fmt="{:.3g}"):

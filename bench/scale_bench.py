@@ -14,7 +14,6 @@ Usage: .venv/bin/python bench/scale_bench.py [--sizes 100000,1000000] [--frames 
 from __future__ import annotations
 
 import argparse
-import json
 import resource
 import statistics
 import subprocess
@@ -32,6 +31,7 @@ from tubedem.analysis.slices import SliceAverager  # noqa: E402
 from tubedem.analysis.stability import contact_overlaps  # noqa: E402
 from tubedem.geometry import CircularSection  # noqa: E402
 from tubedem.io.dumps import COLUMNS_FILE, read_dump  # noqa: E402
+from tubedem.io.atomic import json_text, write_json_atomic  # noqa: E402
 
 COLUMNS = ["id", "type", "x", "y", "z", "vx", "vy", "vz", "radius", *(f"c_stress[{k}]" for k in range(1, 7)),
            *(f"f_force_tube[{k}]" for k in range(1, 4))]
@@ -133,11 +133,11 @@ def main() -> int:
                       "binary_mb": binary.stat().st_size / 1e6, "slice_averaging_s": t_slices,
                       "contact_search_s": t_contacts, "contacts": int(len(c[0])),
                       "pass_frames": args.frames, "pass_peak_rss_mb": rss / 1e6}
-            print(json.dumps({n: out[n]}), file=sys.stderr)
+            print(json_text({n: out[n]}), file=sys.stderr)
             text.unlink()
-    (ROOT / "bench" / "scale.json").write_text(json.dumps({"self_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e3,
-                                                          "sizes": out}, indent=1) + "\n")
-    print(json.dumps(out, indent=1))
+    write_json_atomic(ROOT / "bench" / "scale.json",
+                      {"self_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e3, "sizes": out}, indent=1)
+    print(json_text(out, indent=1))
     return 0
 
 

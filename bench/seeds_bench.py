@@ -26,6 +26,7 @@ from conftest import SMALL_SCENE  # noqa: E402
 from test_friction_run import JANSSEN_SCENE  # noqa: E402
 from test_wave_run import SHOCK_SCENE  # noqa: E402
 from tubedem.study.sweep import Sweep, plan  # noqa: E402
+from tubedem.io.atomic import write_json_atomic  # noqa: E402
 
 SCENES = {
     "demo": (ROOT / "inputs" / "scenes" / "default.toml").read_text(),     # the README's demo digest
@@ -127,7 +128,7 @@ def main() -> int:
         "mu_mobilised_change_over_mu_w": stats([(v["held"]["mu_mobilised"] - v["moving"]["mu_mobilised"]) / v["held"]["mu_w"] for v in pairs]),
         "K_ratio_minus_1": stats([v["held"]["K"] / v["moving"]["K"] - 1 for v in pairs]),
         "friction_length_fit_ratio_minus_1": stats([v["held"]["friction_length_fit_m"] / v["moving"]["friction_length_fit_m"] - 1 for v in pairs])}
-    (ROOT / "bench" / "seeds.json").write_text(json.dumps(report, indent=1) + "\n")
+    write_json_atomic(ROOT / "bench" / "seeds.json", report, indent=1)
     lines = ["# The seed spreads behind the tests' bounds", "",
              f"Measured by `bench/seeds_bench.py` ({args.seeds} seeds a scene, finished runs reused): the engine tests' "
              "scenes, each bound in the tests set from these numbers (mean plus three standard deviations unless the "

@@ -21,7 +21,6 @@ Usage: .venv/bin/python bench/stress_bench.py [--out DIR] [--reuse]
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import shutil
 import subprocess
@@ -38,6 +37,7 @@ from tubedem.analysis.slices import SliceAverager  # noqa: E402
 from tubedem.analysis.waves import WaveTracker  # noqa: E402
 from tubedem.geometry import piston_face_of_run  # noqa: E402
 from tubedem.io.dumps import Frame, frame_files, iter_dumps  # noqa: E402
+from tubedem.io.atomic import write_json_atomic  # noqa: E402
 
 SCENE = ROOT / "inputs" / "scenes" / "zero_friction_shock.toml"
 AXES = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
@@ -135,7 +135,7 @@ def main() -> int:
                               "full_stress_atom": (sig_old - rho0_us_up) / sig_old},
         "piston_stage_wall_s": s["stage_wall_time_s"].get("piston"),
     }
-    (ROOT / "bench" / "stress.json").write_text(json.dumps(result, indent=1) + "\n")
+    write_json_atomic(ROOT / "bench" / "stress.json", result, indent=1)
     sh = result["mean_flow_share_of_full_stress_behind"]
     lines = [
         "# Which stress: contact virial plus the kinetic part about the mean flow", "",

@@ -18,6 +18,7 @@ import numpy as np
 
 from tubedem.errors import UserInputError
 from tubedem.geometry import piston_face_of_run
+from tubedem.io.atomic import as_number
 
 # the summary entries the report reads
 REPORT_KEYS = ("scene", "n_particles", "particle_diameter_m", "tube_diameter_m", "tube_over_particle_diameter",
@@ -95,7 +96,7 @@ def make_plots(run_dir: str | Path, summary: dict | None = None) -> list[Path]:
     title = summary["scene"]
     if stress and l_th:
         title += (f": lines exp(-x/l), l = delta/(mu_w K) = {1e3 * l_th:.1f} mm; "
-                  f"fit {1e3 * summary['friction_length_fit_m']:.1f} mm")
+                  f"fit {1e3 * as_number(summary.get('friction_length_fit_m')):.1f} mm")
     ax.set_title(title, fontsize=9)
     ax.legend(fontsize=8)
     fig.tight_layout()
@@ -138,8 +139,9 @@ def _plot_ratios(run_dir: Path, s: dict, k_map, mu_map, zp, z) -> Path:
         k_x, mu_x = np.nanmean(k_map[-n:], axis=0), np.nanmean(mu_map[-n:], axis=0)
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(6.4, 5.6), sharex=True)
     a1.plot(1e3 * x[keep], k_x[keep], "o", ms=3, label="per slice")
-    a1.axhline(s["K"], color="k", lw=1, label=f"K = {s['K']:.3f}, 95% [{s['K_ci95'][0]:.3f}, {s['K_ci95'][1]:.3f}]")
-    slope, (s_lo, s_hi) = s["K_slope_per_m"], s["K_slope_ci95_per_m"]
+    k, (k_lo, k_hi) = as_number(s["K"]), map(as_number, s["K_ci95"])       # null: not measured
+    a1.axhline(k, color="k", lw=1, label=f"K = {k:.3f}, 95% [{k_lo:.3f}, {k_hi:.3f}]")
+    slope, (s_lo, s_hi) = as_number(s["K_slope_per_m"]), map(as_number, s["K_slope_ci95_per_m"])
     xx = x[keep]
     if xx.size and np.isfinite(slope):
         mid = xx.mean()
@@ -148,7 +150,8 @@ def _plot_ratios(run_dir: Path, s: dict, k_map, mu_map, zp, z) -> Path:
     a1.set_ylabel("K = sigma_n / sigma_zz")
     a1.legend(fontsize=7)
     a2.plot(1e3 * x[keep], mu_x[keep], "o", ms=3, label="per slice")
-    a2.axhline(s["mu_mobilised"], color="k", lw=1, label=f"mu_mob = {s['mu_mobilised']:.3f}")
+    mu = as_number(s["mu_mobilised"])
+    a2.axhline(mu, color="k", lw=1, label=f"mu_mob = {mu:.3f}")
     a2.axhline(s["mu_w"], color="r", lw=1, ls=":", label=f"mu_w = {s['mu_w']}")
     a2.set_ylabel("mu_mob = tau_w / sigma_n")
     a2.set_xlabel("distance from piston x (mm)")
@@ -171,6 +174,7 @@ def _error_sentence(s: dict) -> str | None:
     parts, dom = s.get("friction_error_parts"), s.get("friction_error_dominant")
     if not parts or dom not in parts:
         return None
+    parts = {k: as_number(v) for k, v in parts.items()}
     others = ", ".join(f"{PART_NAMES[k]} {parts[k]:+.3f}" for k in PART_WORDS if k != dom)
     return (f"The error against delta/(mu_w K), ln(l_fit/l_theory) = {parts['total']:+.3f}, is mostly "
             f"{PART_WORDS[dom]} ({parts[dom]:+.3f}; {others}).")
@@ -221,8 +225,9 @@ def report_markdown(s: dict, plots: list[Path]) -> str:
         t = ws.get("transverse_velocity", {})
         rows += [f"| (sigma_zz - p)/p behind the front | {ws['szz_minus_p_over_p_behind']:.3f} |"
                  if ws.get("szz_minus_p_over_p_behind") is not None else None,
-                 f"| transverse velocity at the front: sd (m/s), KS D against a normal | {t['component_sd_m_s']:.3g}, "
-                 f"{t['ks_normal_statistic']:.3f} |" if "ks_normal_statistic" in t else None,
+                 f"| transverse velocity at the front: sd (m/s), KS D against a normal | "
+                 f"{as_number(t.get('component_sd_m_s')):.3g}, {as_number(t['ks_normal_statistic']):.3f} |"
+                 if "ks_normal_statistic" in t else None,
                  f"| axial momentum turned sideways at the front | {ws['sideways_momentum_share_front']:.3f} |"
                  if ws.get("sideways_momentum_share_front") is not None else None]
     walls = ", ".join(f"{k} {v:.1f} s" for k, v in s["stage_wall_time_s"].items() if v is not None)

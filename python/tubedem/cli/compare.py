@@ -7,9 +7,9 @@ and compare.png (the axial stress profiles of the last frames and the difference
 """
 from __future__ import annotations
 
-import json
-import sys
 from pathlib import Path
+
+from tubedem.io.atomic import json_text
 
 
 def add_compare_parser(subparsers):
@@ -39,6 +39,5 @@ def run_compare(args) -> int:
             plot_compare(a, b, result, out / "compare.png")
         except OSError as exc:
             raise UserInputError(f"--out {out}: cannot be written ({exc.strerror or exc})") from None
-    json.dump(result, sys.stdout, indent=2)
-    print()
+    print(json_text(result, indent=2))
     return 0

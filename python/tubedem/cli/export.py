@@ -6,9 +6,9 @@ of those formats; OVITO and ParaView read the run directory itself (its dumps an
 """
 from __future__ import annotations
 
-import json
-import sys
 from pathlib import Path
+
+from tubedem.io.atomic import json_text
 
 
 def add_export_parser(subparsers):
@@ -35,6 +35,5 @@ def run_export(args) -> int:
     out = Path(args.out) if args.out else Path(f"{run.path.resolve().name}.{args.to}")
     if out.exists() or out.is_symlink():
         raise UserInputError(f"--out {out}: exists; allowed: a file that does not exist yet (tubedem overwrites nothing)")
-    json.dump(export(run.path, out, args.to, args.length_unit), sys.stdout, indent=2)
-    print()
+    print(json_text(export(run.path, out, args.to, args.length_unit), indent=2))
     return 0

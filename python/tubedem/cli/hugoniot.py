@@ -8,6 +8,8 @@ from __future__ import annotations
 import json
 import sys
 
+from tubedem.io.atomic import json_text
+
 
 def add_hugoniot_parser(subparsers):
     s = subparsers.add_parser("hugoniot", help="Us-up fit, jump conditions and continuum shock of a piston-speed sweep")
@@ -30,7 +32,6 @@ def run_hugoniot(args) -> int:
     h = hugoniot(runs_of_sweep(args.sweep_dir), law=law)
     for p in write_hugoniot(h, args.sweep_dir, law):
         print(p, file=sys.stderr)
-    json.dump({"us_up_fit": h["us_up_fit"], "us_up_power_fit": h["us_up_power_fit"],
-               "points": len(h["points"])}, sys.stdout, indent=2)
-    print()
+    print(json_text({"us_up_fit": h["us_up_fit"], "us_up_power_fit": h["us_up_power_fit"], "points": len(h["points"])},
+                    indent=2))
     return 0

@@ -7,8 +7,7 @@ its unloading branch.
 """
 from __future__ import annotations
 
-import json
-import sys
+from tubedem.io.atomic import json_text
 
 
 def add_law_parser(subparsers):
@@ -51,9 +50,8 @@ def run_law(args) -> int:
                         fmt="s", ms=3, mfc="none", label="DEM, unloading")
         ax.set_xlabel("pressure (MPa)"); ax.set_ylabel("solid fraction"); ax.legend()
         fig.tight_layout(); fig.savefig(args.plot, dpi=120)
-    json.dump({"law": str(path), "phi0": law["phi0"], "hill_kapila": law["hill_kapila"],
-               "jammed_exponential": law["jammed_exponential"],
-               **({"unloading": {k: v for k, v in law["unloading"].items() if not isinstance(v, list)}}
-                  if "unloading" in law else {})}, sys.stdout, indent=2)
-    print()
+    print(json_text({"law": str(path), "phi0": law["phi0"], "hill_kapila": law["hill_kapila"],
+                     "jammed_exponential": law["jammed_exponential"],
+                     **({"unloading": {k: v for k, v in law["unloading"].items() if not isinstance(v, list)}}
+                        if "unloading" in law else {})}, indent=2))
     return 0

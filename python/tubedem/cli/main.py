@@ -10,12 +10,12 @@ their engine (exit 128 + the signal).
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
 from tubedem.cli.common import OneLineParser, one_line_subparsers, report_errors, say, signals_stop_the_run
 from tubedem.errors import EXIT_STATUS, UserInputError
+from tubedem.io.atomic import json_text
 
 DIGEST_KEYS = ("n_particles", "phi0", "K", "K_ci95", "mu_mobilised", "mu_mobilised_ci95", "friction_length_fit_m",
                "friction_length_fit_ci95_m", "friction_length_theory_m", "friction_length_theory_ci95_m",
@@ -78,7 +78,7 @@ def _cmd_run(args) -> int:
         st = summary["stability"]
         digest["stable"] = st["stable"]
         digest.update({k: st[k] for k in ("energy_residual_max", "momentum_residual_max", "max_overlap_over_radius", "contact_step_max")})
-    print(json.dumps(digest | {"stage_wall_time_s": summary["stage_wall_time_s"], "run_dir": str(where)}, indent=2))
+    print(json_text(digest | {"stage_wall_time_s": summary["stage_wall_time_s"], "run_dir": str(where)}, indent=2))
     if summary.get("stable") is False:
         bad = ", ".join(f"{k} from frame {v['frame']} (step {v['step']})" if k != "engine" else f"LIGGGHTS stopped at step {v['step']}"
                         for k, v in summary["stability"]["violations"].items())
@@ -97,7 +97,7 @@ def _cmd_pack(args) -> int:
         out = args.out or _default_out(scene)
         run = Run(scene, out, progress=None, echo=_echo(), overwrite=args.overwrite)
         digest = run.execute(packing_only=True)
-    print(json.dumps(digest | {"packing_dir": f"{run.location}/packing"}, indent=2))
+    print(json_text(digest | {"packing_dir": f"{run.location}/packing"}, indent=2))
     return 0
 
 

@@ -6,7 +6,6 @@ solves it to the run's last frame, writes the full comparison to ``--out`` and p
 """
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
@@ -31,7 +30,7 @@ def add_predict_parser(sub):
 
 def cmd_predict(args) -> dict:
     from tubedem.api import open_run
-    from tubedem.io.atomic import write_text_atomic
+    from tubedem.io.atomic import write_json_atomic
     from tubedem.study.law import read_law_table
     from tubedem.study.predict import calibrate, predict
 
@@ -56,7 +55,7 @@ def cmd_predict(args) -> dict:
     cal, law = calibrate(s, run.profiles, read_law_table(args.law), preload_pa=args.preload_pa, calibration=calib)
     result = predict(s, run.profiles, cal, law, n_cells=args.cells)
     try:
-        write_text_atomic(Path(args.out), json.dumps(result, indent=1, default=_finite) + "\n")
+        write_json_atomic(Path(args.out), result, indent=1)
     except OSError as exc:
         raise UserInputError(f"--out {args.out}: cannot be written ({exc.strerror})") from None
     if args.plot:
@@ -65,10 +64,6 @@ def cmd_predict(args) -> dict:
     brief["frames"] = [{k: v for k, v in r.items() if k != "profile"} for r in result["frames"]]
     brief["out"] = str(args.out)
     return brief
-
-
-def _finite(v):
-    return None if isinstance(v, float) and not math.isfinite(v) else v
 
 
 def _plot(result: dict, path: str) -> None:

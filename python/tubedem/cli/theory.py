@@ -12,17 +12,14 @@ bad input gives one line on stderr and exit status 2.
 from __future__ import annotations
 
 import argparse
-import json
-import math
 import sys
 import types
-
-import numpy as np
 
 from tubedem.cli.common import OneLineParser, report_errors
 from tubedem.cli.predict import add_predict_parser, cmd_predict
 from tubedem.cli.theory_commands import COMMANDS as _THEORY_COMMANDS, TheoryInputError
 from tubedem.errors import TubedemError, UserInputError
+from tubedem.io.atomic import json_text
 
 
 # ------------------------------------------------------------------------------------------
@@ -158,21 +155,6 @@ def add_theory_parser(subparsers) -> argparse.ArgumentParser:
 # ------------------------------------------------------------------------------------------
 
 
-def _jsonable(v):
-    if isinstance(v, dict):
-        return {k: _jsonable(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [_jsonable(x) for x in v]
-    if isinstance(v, np.ndarray):
-        return [_jsonable(x) for x in v.tolist()]
-    if isinstance(v, (np.floating, float)):
-        v = float(v)
-        return v if math.isfinite(v) else None
-    if isinstance(v, np.integer):
-        return int(v)
-    return v
-
-
 _COMMANDS = {**_THEORY_COMMANDS, "predict": cmd_predict}
 
 
@@ -189,8 +171,7 @@ def _run(args) -> int:
                              f"allowed: smaller magnitudes") from None
     except (ValueError, RuntimeError) as exc:     # the solver could not reach a solution
         raise TubedemError(f"theory {cmd}: {exc}") from None
-    json.dump(_jsonable(result), sys.stdout, indent=2)
-    sys.stdout.write("\n")
+    sys.stdout.write(json_text(result, indent=2) + "\n")
     sys.stdout.flush()
     return 0
 

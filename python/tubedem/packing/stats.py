@@ -15,7 +15,6 @@ requested distribution; and the mean free path 1/(sqrt(2) pi d^2 n). Every funct
 """
 from __future__ import annotations
 
-import json
 import math
 import os
 from concurrent.futures import ThreadPoolExecutor
@@ -25,7 +24,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from tubedem.geometry import CircularSection
-from tubedem.io.atomic import write_text_atomic
+from tubedem.io.atomic import write_json_atomic
 from tubedem.packing.bed import Bed
 from tubedem.packing.shrink import mean_free_path_m, sphere_volume
 from tubedem.slabs import slab_overlaps
@@ -399,26 +398,9 @@ def packing_stats(p: Bed, distribution=None, *, slice_width_m: float | None = No
     return stats
 
 
-def _jsonable(o):
-    if isinstance(o, np.ndarray):
-        return [_jsonable(v) for v in o.tolist()] if o.dtype.kind == "f" else o.tolist()
-    if isinstance(o, (np.floating, float)):
-        v = float(o)
-        return v if math.isfinite(v) else None
-    if isinstance(o, np.integer):
-        return int(o)
-    if isinstance(o, np.bool_):
-        return bool(o)
-    if isinstance(o, dict):
-        return {str(k): _jsonable(v) for k, v in o.items()}
-    if isinstance(o, (list, tuple)):
-        return [_jsonable(v) for v in o]
-    return o
-
-
 def write_packing_json(stats: dict, path: str | os.PathLike) -> Path:
     """Write ``stats`` (from :func:`packing_stats`) as JSON (NaN as null), atomically."""
-    return write_text_atomic(path, json.dumps(_jsonable(stats), indent=1) + "\n")
+    return write_json_atomic(path, stats, indent=1)
 
 
 def plot_packing(stats: dict, path_png: str | os.PathLike) -> Path:

@@ -9,7 +9,6 @@ Scene values are read through the scene's typed tables.
 """
 from __future__ import annotations
 
-import json
 import math
 import sys
 import time
@@ -26,7 +25,7 @@ from tubedem.analysis.slices import SliceAverager, write_profiles_csv
 from tubedem.analysis.stability import GrainMaterial, InstrumentAnalysis, Instruments, Limits, StabilitySetup, thermo_rows
 from tubedem.engines.effects import active_effects
 from tubedem.engines.render import profile_columns
-from tubedem.io.atomic import write_csv_atomic, write_text_atomic
+from tubedem.io.atomic import jsonable, write_csv_atomic, write_json_atomic
 from tubedem.io.dumps import frame_files, iter_dumps
 from tubedem.run.probe import REPLAY_STAGES, Replay
 from tubedem.run.results import BedResult, PistonResult
@@ -109,10 +108,10 @@ class Measurements:
                 st["violations"]["engine"] = {"frame": None, "step": int(self.piston.log.column("Step")[-1]),
                                               "error": self.piston.engine_error}
         self.wall["analysis"] = time.perf_counter() - t0
-        self.summary = self._summary(extra, res, on)
+        self.summary = jsonable(self._summary(extra, res, on))      # as summary.json holds it: NaN as None
         from tubedem.analysis.report import make_report
         make_report(self.out, self.summary)
-        write_text_atomic(self.out / "summary.json", json.dumps(self.summary, indent=2) + "\n")
+        write_json_atomic(self.out / "summary.json", self.summary, indent=2)
         return self.summary
 
     def _fit(self, res, z_p) -> dict:

@@ -21,6 +21,7 @@ import re
 from tubedem.engines.stages import PRELOAD_MAX_STRAIN, perturb_values, piston_dt, pour_values, preload_values
 from tubedem.engines.stl import write_piston
 from tubedem.errors import PackingError
+from tubedem.io.atomic import write_json_atomic
 from tubedem.io.dumps import read_dump
 from tubedem.packing.bed import Bed
 from tubedem.packing.shrink import max_overlap_over_radius, mean_free_path_m, random_velocities
@@ -204,8 +205,6 @@ def preload(ctx: RunContext, bed: BedResult) -> BedResult:
 
 
 def _write_preload_json(packing, stats: dict) -> None:
-    import json
-
     keys = ("phi0_before_preload", "bed_length_before_preload_m", "preload_stress_pa", "preload_stroke_m", "phi0",
             "bed_length_m", "max_overlap_over_radius", "preload_rms_speed_m_s", "preload_face_overlap_over_radius")
-    (packing / "preload.json").write_text(json.dumps({k: stats[k] for k in keys}, indent=1) + "\n")
+    write_json_atomic(packing / "preload.json", {k: stats[k] for k in keys}, indent=1)

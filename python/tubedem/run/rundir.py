@@ -28,7 +28,7 @@ from tubedem import __version__
 import numpy as np
 
 from tubedem.errors import Interrupted, OutputFailed, RunDirError, UserInputError
-from tubedem.io.atomic import write_text_atomic
+from tubedem.io.atomic import write_json_atomic
 from tubedem.io.datafile import read_data
 from tubedem.run.results import BedResult
 from tubedem.scene import Scene
@@ -163,7 +163,7 @@ class RunDir:
             remove_own(self.path)
             marker = {"tubedem": "run directory", "version": __version__,
                       "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "scene": scene.scene.name, "pid": os.getpid()}
-            write_text_atomic(self.path / MARKER, json.dumps(marker, indent=1) + "\n")
+            write_json_atomic(self.path / MARKER, marker, indent=1)
             self.start()
             for d in CREATED_DIRS:
                 (self.path / d).mkdir(exist_ok=True)
@@ -221,7 +221,7 @@ class RunDir:
     # -- the state a resume starts from ------------------------------------------------------
     def save_state(self, bed: BedResult, wall: dict, steps: dict) -> None:
         state = {"bed": {k: v for k, v in asdict(bed).items() if k != "radius_m"}, "wall": wall, "steps": steps}
-        write_text_atomic(self.state_file, json.dumps(state, indent=1) + "\n")
+        write_json_atomic(self.state_file, state, indent=1)
 
     def load_state(self) -> tuple[BedResult, dict, dict]:
         """The bed (its radii from packing/packing.data) and the wall times and steps of the stages so

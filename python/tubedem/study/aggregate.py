@@ -17,7 +17,7 @@ import math
 import statistics
 
 from tubedem.study.knobs import KNOBS
-from tubedem.study.runner import as_number
+from tubedem.io.atomic import as_number
 
 NOT_TRACKED = "not measured: the scene does not track waves (output.wave_tracking = false)"
 NOT_FITTED = "not measured: the scene does not fit the friction length (output.friction_length_fit = false)"

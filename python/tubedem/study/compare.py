@@ -12,7 +12,6 @@ differences with their yardsticks. SI units.
 """
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
@@ -129,6 +128,6 @@ def plot_compare(a: Side, b: Side, result: dict, path: str | Path) -> Path:
 
 
 def write_compare(result: dict, out_dir: str | Path) -> Path:
-    from tubedem.io.atomic import write_text_atomic
+    from tubedem.io.atomic import write_json_atomic
 
-    return write_text_atomic(Path(out_dir) / "compare.json", json.dumps(result, indent=1) + "\n")
+    return write_json_atomic(Path(out_dir) / "compare.json", result, indent=1)

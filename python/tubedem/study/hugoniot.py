@@ -25,7 +25,7 @@ from scipy import stats
 from scipy.optimize import brentq
 
 from tubedem.errors import UserInputError
-from tubedem.io.atomic import write_text_atomic
+from tubedem.io.atomic import write_json_atomic
 
 __all__ = ["runs_of_sweep", "fit_line", "fit_power", "continuum_shock", "hugoniot", "write_hugoniot"]
 
@@ -148,7 +148,7 @@ def write_hugoniot(h: dict, out_dir: str | Path, law: dict | None = None) -> lis
     import matplotlib.pyplot as plt
 
     out = Path(out_dir)
-    paths = [write_text_atomic(out / "hugoniot.json", json.dumps(h, indent=1) + "\n")]
+    paths = [write_json_atomic(out / "hugoniot.json", h, indent=1)]
     pts, fit = h["points"], h["us_up_fit"]
     up = np.array([p["particle_velocity_m_s"] for p in pts])
     fig, ax = plt.subplots(figsize=(6, 4))

@@ -22,7 +22,7 @@ from scipy.optimize import curve_fit
 
 from tubedem.errors import UserInputError
 from tubedem.geometry import piston_face_of_run
-from tubedem.io.atomic import write_text_atomic
+from tubedem.io.atomic import write_json_atomic
 
 __all__ = ["run_points", "measure_law", "write_law", "read_law_table", "hill_kapila", "jammed_exponential"]
 
@@ -168,7 +168,7 @@ def unloading_branch(backs: list[dict], phi0s: list[float], rho: float, points: 
 
 
 def write_law(law: dict, path: str | Path) -> Path:
-    return write_text_atomic(Path(path), json.dumps(law, indent=1) + "\n")
+    return write_json_atomic(Path(path), law, indent=1)
 
 
 def read_law_table(path: str | Path) -> tuple[np.ndarray, np.ndarray]:

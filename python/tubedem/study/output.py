@@ -7,10 +7,10 @@ in every run; the instruments' readings and their cost are columns beside the er
 from __future__ import annotations
 
 import csv
-import json
 import math
 from pathlib import Path
 
+from tubedem.io.atomic import write_json_atomic
 from tubedem.study.aggregate import AGAINST_FINEST, ERRORS, NOT_FITTED, NOT_TRACKED, READINGS, measured_errors
 from tubedem.study.formats import number, pct, value_text
 from tubedem.study.knobs import KNOBS
@@ -49,9 +49,8 @@ def write_runs_csv(runs: list[tuple[str, float, RunRecord]], path: Path) -> None
 
 def write_recommendation(rec: dict, meta: dict, path: Path) -> None:
     """recommendation.json: the scene, the command and :func:`tubedem.study.recommend.recommend`."""
-    path.write_text(json.dumps(
-        {"scene": meta["scene"], "scene_file": meta["scene_file"], "command": meta["command"], **rec},
-        indent=2, default=lambda x: None) + "\n")
+    write_json_atomic(path, {"scene": meta["scene"], "scene_file": meta["scene_file"], "command": meta["command"], **rec},
+                      indent=2, default=lambda x: None)
 
 
 def _cell(r, stem) -> str:

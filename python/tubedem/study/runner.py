@@ -16,14 +16,10 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from tubedem.io.atomic import as_number, write_json_atomic
 from tubedem.run.pipeline import Run
 from tubedem.study.formats import signed_pct
 from tubedem.study.identity import identity_key, scene_key
-
-
-def as_number(x) -> float:
-    """``x`` as a float when it is a number (not a bool), else NaN."""
-    return float(x) if isinstance(x, (int, float)) and not isinstance(x, bool) else float("nan")
 
 
 def run_metrics(summary: dict, liggghts_cpu_s: float | None = None) -> dict:
@@ -59,10 +55,10 @@ def run_metrics(summary: dict, liggghts_cpu_s: float | None = None) -> dict:
         "cpu_s_per_kparticle_mm": w_piston * procs * min(share, 1.0) / (n / 1e3) / (travel * 1e3) if ok_p else nan,
         "liggghts_cpu_s": liggghts_cpu_s if liggghts_cpu_s is not None else nan,
         "cpu_share": share if liggghts_cpu_s else nan,
-        "friction_length_fit_m": summary.get("friction_length_fit_m", nan),
-        "friction_length_theory_m": summary.get("friction_length_theory_m", nan),
-        "friction_length_rel_error": summary.get("friction_length_rel_error", nan),
-        "delta_m": summary.get("delta_m", nan),
+        "friction_length_fit_m": as_number(summary.get("friction_length_fit_m")),
+        "friction_length_theory_m": as_number(summary.get("friction_length_theory_m")),
+        "friction_length_rel_error": as_number(summary.get("friction_length_rel_error")),
+        "delta_m": as_number(summary.get("delta_m")),
         "piston_stress_final_pa": as_number(summary.get("piston_stress_final_pa")),
         "wave_speed_m_s": as_number(summary.get("wave_speed_m_s")),
         "wave_sigma_zz_behind_pa": as_number(summary.get("wave_sigma_zz_behind_pa")),
@@ -131,8 +127,8 @@ class Runner:
             else:
                 after = resource.getrusage(resource.RUSAGE_CHILDREN)
                 cpu = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
-                cpu_file.write_text(json.dumps({"liggghts_cpu_s": cpu}) + "\n")
-                stamp.write_text(json.dumps(scene.values, sort_keys=True, default=repr))
+                write_json_atomic(cpu_file, {"liggghts_cpu_s": cpu}, indent=None)
+                write_json_atomic(stamp, scene.values, indent=None, sort_keys=True, default=repr)
                 rec = RunRecord(key, seed, repeat, str(d), True, metrics=run_metrics(summary, cpu))
                 m = rec.metrics
                 physics = (f"Us {m['wave_speed_m_s']:.1f} m/s" if math.isfinite(m["wave_speed_m_s"])
