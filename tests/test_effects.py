@@ -177,7 +177,8 @@ def test_committed_include_files_are_the_packages():
     committed = {p.name: p.read_text() for p in (ROOT / "inputs").glob("inc.*")}
     assert len(package) == 22 and "inc.domain" in package
     assert sorted(committed) == sorted(package), \
-        "inputs/inc.* are not the package's include files: run `tubedem render inputs/scenes/default.toml`"
+        ("inputs/inc.* are not the package's include files (python/tubedem/data/inputs, the source): run "
+         "`tubedem render inputs/scenes/default.toml` and remove any it does not write")
     for name, text in package.items():
         assert committed[name] == text, f"inputs/{name} is stale: run `tubedem render inputs/scenes/default.toml`"
     every = {e.include for e in EFFECTS if e.include} | {t.wall_forces_include for t in TUBES.values()}
