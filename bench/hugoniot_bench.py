@@ -151,7 +151,7 @@ def structure_rows(summaries: list[dict]) -> list[str]:
         rows.append(f"| {u:g} | {len(ws)} | {up} | {ms([w.get('szz_minus_p_over_p_behind') for w in ws])} | "
                     f"{ms([1e-6 * w['szz_minus_p_cells_min_pa'] for w in ws if w.get('szz_minus_p_cells_min_pa') is not None], '.2f')} / "
                     f"{ms([1e-6 * w['szz_minus_p_cells_max_pa'] for w in ws if w.get('szz_minus_p_cells_max_pa') is not None], '.2f')} | "
-                    f"{largest([x.get('ks_normal_p') for x in t])} | {ms([x.get('component_excess_kurtosis') for x in t], '.1f')} | "
+                    f"{ms([x.get('ks_normal_statistic') for x in t])} | {ms([x.get('component_excess_kurtosis') for x in t], '.1f')} | "
                     f"{ms([x.get('gamma_shape') for x in t], '.2f')}, p {largest([x.get('ks_gamma_p') for x in t])} | "
                     f"{ms([w.get('sideways_momentum_share_front') for w in ws])} |")
     return rows
@@ -166,8 +166,9 @@ def write_report(bed, h, wall, seeds, failed, timing, structure=(), law_phi0=flo
              "against time; up: minus the mean axial velocity behind the front; sigma and phi behind: medians over "
              "the tracked frames (tubedem.analysis.waves). Mean +- spread over seeds.", "",
              "| piston (m/s) | runs | Us (m/s) | up (m/s) | sigma_zz behind (MPa) | phi ahead | phi behind | "
-             "mass residual | momentum residual | continuum Us (m/s) | continuum sigma (MPa) |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+             "mass residual | momentum residual | momentum residual, old stress (up/Us) | continuum Us (m/s) | "
+             "continuum sigma (MPa) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for p in h["points"]:
         lines.append(
             f"| {p['piston_speed_m_s']:g} | {p['runs']} | {p['shock_speed_m_s']:.0f} +- {p['shock_speed_m_s_spread']:.0f} | "
@@ -176,10 +177,15 @@ def write_report(bed, h, wall, seeds, failed, timing, structure=(), law_phi0=flo
             f"{p['solid_fraction_ahead']:.4f} | {p['solid_fraction_behind']:.4f} +- {p['solid_fraction_behind_spread']:.4f} | "
             f"{p['mass_balance_rel_residual']:+.3f} +- {p['mass_balance_rel_residual_spread']:.3f} | "
             f"{p['momentum_balance_rel_residual']:+.3f} +- {p['momentum_balance_rel_residual_spread']:.3f} | "
+            + (f"{p['momentum_balance_rel_residual_full_stress_atom']:+.3f} ({p['up_over_us']:.3f}) | "
+               if "up_over_us" in p else "- | ")
             + (f"{p['continuum']['shock_speed_m_s']:.0f} ({p['continuum_shock_speed_rel_diff']:+.1%}) | "
                f"{1e-6 * p['continuum']['axial_stress_pa']:.2f} ({p['continuum_axial_stress_rel_diff']:+.1%}) |"
                if p.get("continuum") else "- | - |"))
-    lines += ["", "Mass residual: (phi1 - phi0 Us/(Us - up))/phi1; momentum residual: (sigma - rho_s phi0 Us up)/sigma. "
+    lines += ["", "Mass residual: (phi1 - phi0 Us/(Us - up))/phi1; momentum residual: (sigma - rho_s phi0 Us up)/sigma, "
+              "with sigma the contact stress (the virial plus the kinetic part about each slice's mean flow, "
+              "bench/STRESS.md); the old stress is LIGGGHTS' stress/atom at its default keywords, which adds the mean "
+              "flow's rho u^2: its residual tracks up/Us (in brackets). "
               "Continuum: the zero-friction shock of Hill & Kapila section 4.1 on the bed's own compaction law "
               "(bench/scenes/hugoniot_law.toml, slow runs of the same beads to 15 MPa, `tubedem law`) at the "
               "measured up, with the DEM's difference from it in brackets; '-' where there is none: the bed ahead "
@@ -194,12 +200,15 @@ def write_report(bed, h, wall, seeds, failed, timing, structure=(), law_phi0=flo
                   "Per speed, mean +- sd over the seeds (tubedem.analysis.wave_structure, up to 5 tracked frames a run): up "
                   "over the piston speed; the axial deviator sigma_zz - p over p behind the front (section average), and the "
                   "spread of the axial deviator over the 8 section cells (the lowest and the highest cell of a bin, each as its median over the bins behind the front, MPa); the transverse velocity "
-                  "components at the front against a normal (Kolmogorov-Smirnov p, fitted mean and sd, so optimistic) and "
+                  "components at the front against a normal (the Kolmogorov-Smirnov statistic D against the normal of "
+                  "their own mean and sd: on 10^4 correlated samples a p-value carries no information, D says how far "
+                  "from normal) and "
                   "their excess kurtosis; the magnitude's gamma shape and its KS p (the largest p over the seeds); the sideways share sum m|v_perp| / "
                   "sum m|v_z| at the front.", "",
                   "| piston (m/s) | runs | up / piston | (sigma_zz - p)/p behind | cells' sigma_zz - p, min / max (MPa) | "
-                  "KS p, normal | excess kurtosis | gamma shape, KS p | sideways momentum share |",
+                  "KS D, normal | excess kurtosis | gamma shape, KS p | sideways momentum share |",
                   "|---|---|---|---|---|---|---|---|---|", *structure]
+    lines += front_section(h)
     if failed:
         def why(p):
             viol = ((p.summary or {}).get("stability") or {}).get("violations") or {}
@@ -212,6 +221,37 @@ def write_report(bed, h, wall, seeds, failed, timing, structure=(), law_phi0=flo
         lines += ["", f"The 20 m/s point, 2 seeds, as a sweep: {timing[1]:.1f} s at --jobs 1, {timing[2]:.1f} s at --jobs 2 "
                       f"(each run is itself 2 MPI processes on this 2-core machine)."]
     (ROOT / "bench" / bed.report).write_text("\n".join(lines) + "\n")
+
+
+def front_section(h: dict) -> list[str]:
+    """The front's own measures per speed (Borg & Vogler 4.1-4.2): mean +- sd over the seeds."""
+    cols = [("strain_rate_max_per_s", "largest strain rate (1/s)", ".0f"), ("shock_speed_m_s", "Us, tracked (m/s)", ".0f"),
+            ("gauge_wave_speed_m_s", "Us, gauges (m/s)", ".0f"), ("gauge_front_spread_d", "gauges' front scatter (d)", ".2f"),
+            ("thickness_d", "10-90% thickness (d)", ".2f"), ("thickness_eq3_d", "(Us - up) t_s (d)", ".2f"),
+            ("sideways_speed_over_up", "<|v_perp|>/up", ".3f")]
+    pts = [p for p in h["points"] if "strain_rate_max_per_s" in p]
+    if not pts:
+        return []
+    out = ["", "## The front (Borg & Vogler section 4)", "",
+           "Per speed, mean +- sd over the seeds: the largest axial strain rate -dv_z/dz across the front (median over "
+           "the tracked frames); Us from the tracked front and from three Lagrangian gauges (stations of 10 tracers at a "
+           "quarter, half and three quarters of the front's reach, one grain diameter thick: the arrival at half of up; "
+           "tubedem.analysis.gauges); the scatter of the tracers' arrivals as a distance, Us sd(t_arrival) / d; the "
+           "front's 10-90% thickness in the pressure profile and Borg & Vogler's eq. 3 thickness (Us - up) t_s with t_s "
+           "the gauges' 10-90% rise time (they found 1.7 d in their mesoscale runs, 1.3 d in the experiment); and "
+           "their sideways speed, the mean |transverse velocity component| over up at the front.", "",
+           "| piston (m/s) | " + " | ".join(c[1] for c in cols) + " |", "|---" * (len(cols) + 1) + "|"]
+    for p in pts:
+        out.append(f"| {p['piston_speed_m_s']:g} | " + " | ".join(
+            f"{p[k]:{f}} +- {p[k + '_spread']:{f}}" if k in p else "-" for k, _, f in cols) + " |")
+    fit = h.get("strain_rate_stress_fit")
+    if fit:
+        lo, hi = fit["exponent_ci95"]
+        out += ["", f"The largest strain rate against the stress behind, over every run (Borg & Vogler Fig. 14, Swegle & "
+                    f"Grady's form rate ~ sigma^n): n = {fit['exponent']:.2f} [95% {lo:.2f}, {hi:.2f}]; Borg & Vogler "
+                    "report 0.7 inside their porous WC, 0.8-1.6 behind a buffer plate, 1.2 for porous WC and 1.0 for "
+                    "TiO2 in experiments, and Swegle & Grady 4 for fully dense solids."]
+    return out
 
 
 def _fmt(fit: dict) -> str:

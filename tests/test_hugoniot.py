@@ -104,3 +104,26 @@ def test_sweep_directory_round_trip(tmp_path):
     assert json.loads((tmp_path / "hugoniot.json").read_text())["us_up_fit"]["slope"] == pytest.approx(S)
     with pytest.raises(UserInputError, match="no sweep.csv"):
         runs_of_sweep(tmp_path / "nowhere")
+
+
+def test_the_old_stress_beside_and_the_fronts_measures():
+    """With the mean flow's flux rho1 up^2 added back (the engine's full stress), the momentum residual is
+    up/Us; the strain rate ~ sigma^n fit recovers an imposed n; per-point front measures are means over runs."""
+    runs = []
+    for u in (5.0, 10.0, 20.0, 40.0):
+        s = state(u)
+        phi1 = s["wave_solid_fraction_behind"]
+        s["wave_mean_flow_flux_behind_pa"] = RHO * phi1 * u * u
+        s["wave_strain_rate_max_per_s"] = 3.0 * s["wave_sigma_zz_behind_pa"] ** 0.8
+        s["particle_diameter_m"], s["wave_thickness_m"] = 1e-3, 4e-3
+        s["wave_gauges"] = {"wave_speed_m_s": s["wave_speed_m_s"], "front_spread_d": 0.5, "thickness_eq3_d": 2.0}
+        s["wave_structure"] = {"transverse_velocity": {"component_abs_mean_m_s": 0.1 * u, "ks_normal_statistic": 0.05}}
+        runs.append(s)
+    h = hugoniot(runs)
+    for p in h["points"]:
+        assert abs(p["momentum_balance_rel_residual"]) < 1e-12
+        # (rho0 Us up + rho1 up^2 - rho0 Us up) / (rho0 Us up + rho1 up^2) = up/Us, with rho1 (Us - up) = rho0 Us
+        assert p["momentum_balance_rel_residual_full_stress_atom"] == pytest.approx(p["up_over_us"], rel=1e-9)
+        assert p["thickness_d"] == pytest.approx(4.0) and p["thickness_eq3_d"] == 2.0
+        assert p["sideways_speed_over_up"] == pytest.approx(0.1) and p["gauge_wave_speed_m_s"] == p["shock_speed_m_s"]
+    assert h["strain_rate_stress_fit"]["exponent"] == pytest.approx(0.8, rel=1e-9)

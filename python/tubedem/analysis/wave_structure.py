@@ -200,7 +200,7 @@ def _transverse(vxy: np.ndarray, vperp: np.ndarray) -> dict:
     if not sd > 0:                  # every grain moves sideways alike (a bed in rigid motion): no distribution to test
         return out
     ks_n = stats.kstest(vxy, "norm", args=(mu, sd))
-    out.update({"component_mean_m_s": mu, "component_sd_m_s": sd,
+    out.update({"component_mean_m_s": mu, "component_sd_m_s": sd, "component_abs_mean_m_s": float(np.mean(np.abs(vxy))),
                 "component_excess_kurtosis": float(stats.kurtosis(vxy)),
                 "ks_normal_statistic": float(ks_n.statistic), "ks_normal_p": float(ks_n.pvalue)})
     v = vperp[vperp > 0]

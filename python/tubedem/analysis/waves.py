@@ -98,7 +98,7 @@ class WaveTracker(FrameAnalysis):
     def _prepare(self):
         self._acc = {k: [] for k in ("time_s", "piston_m", "front_m", "behind_pa", "thickness_m", "used",
                                      "phi_behind", "phi_ahead", "vz_behind", "sigma_zz_behind",
-                                     "mean_flow_flux_behind")}
+                                     "mean_flow_flux_behind", "strain_rate_max")}
 
     @staticmethod
     def _front(x, f, target):
@@ -156,6 +156,21 @@ class WaveTracker(FrameAnalysis):
         acc["vz_behind"].append(med("vz_m_s", behind_all))
         acc["sigma_zz_behind"].append(med("sigma_zz_pa", behind_all))
         acc["mean_flow_flux_behind"].append(med("mean_flow_flux_pa", behind_all))
+        acc["strain_rate_max"].append(self._strain_rate_max(profile, inside, order, x, front))
+
+    def _strain_rate_max(self, profile, inside, order, x, front) -> float:
+        """The largest axial compression rate -dv_z/dz = -du/dx (u = -v_z the particle velocity, x from the
+        piston) across the front: over the slices between exclude_m from the piston and exclude_m ahead of
+        the front (1/s; Borg & Vogler Fig. 14 hold it against the stress behind)."""
+        if "vz_m_s" not in profile or not math.isfinite(front) or x.size < 3:
+            return math.nan
+        u = -profile["vz_m_s"][inside][order]
+        ok = np.isfinite(u)
+        if ok.sum() < 3:
+            return math.nan
+        rate = -np.gradient(u[ok], x[ok])
+        zone = (x[ok] >= self.exclude_m) & (x[ok] <= front + self.exclude_m)
+        return float(np.max(rate[zone])) if zone.any() else math.nan
 
     def _conclude(self):
         res, acc, nan = self.results, self._acc, math.nan
@@ -188,6 +203,7 @@ class WaveTracker(FrameAnalysis):
         res.behind_median_pa = med("behind_pa")
         res.sigma_zz_behind_pa = med("sigma_zz_behind")
         res.mean_flow_flux_behind_pa = med("mean_flow_flux_behind")     # rho u^2, not in sigma_zz
+        res.strain_rate_max_per_s = med("strain_rate_max")
         res.phi_behind = med("phi_behind")
         res.phi_ahead = med("phi_ahead")
         res.particle_velocity_m_s = -med("vz_behind")        # the piston pushes toward -z
@@ -209,6 +225,7 @@ class WaveTracker(FrameAnalysis):
                 "wave_speed_m_s": f(r.us_m_s), "wave_speed_stderr_m_s": f(r.us_stderr_m_s),
                 "wave_behind_pa": f(r.behind_median_pa), "wave_sigma_zz_behind_pa": f(r.sigma_zz_behind_pa),
                 "wave_mean_flow_flux_behind_pa": f(r.mean_flow_flux_behind_pa),
+                "wave_strain_rate_max_per_s": f(r.strain_rate_max_per_s),
                 "wave_solid_fraction_behind": f(r.phi_behind), "wave_solid_fraction_ahead": f(r.phi_ahead),
                 "wave_particle_velocity_m_s": f(r.particle_velocity_m_s),
                 "wave_thickness_m": f(r.thickness_median_m), "wave_rise_time_s": f(rise),

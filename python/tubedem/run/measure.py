@@ -160,7 +160,23 @@ class Measurements:
         out = tr.summary(s.material.density_kg_m3, s.piston.speed_m_s)
         if tr.results.frames_used >= 3 and "per_atom_stress" in active_effects(s, "piston"):
             out["wave_structure"] = self._wave_structure(res, z_p, tr.results, exclude)
+        if tr.results.frames_used >= 3 and "velocities" in active_effects(s, "piston"):
+            out["wave_gauges"] = self._gauges(tr.results, exclude)
         return out
+
+    def _gauges(self, waves, exclude_m: float) -> dict:
+        """Lagrangian gauges (analysis/gauges.py) at a quarter, half and three quarters of the front's farthest
+        tracked depth, one grain diameter thick, ten tracers across: gauges.png and the summary entry."""
+        from tubedem.analysis.gauges import LagrangianGauges, plot_gauges
+
+        d, lid = self._mean_diameter_m, self.bed.lid_z_m
+        reach = float(np.nanmax(np.where(waves.used, waves.front_m, np.nan)))
+        depths = [max(exclude_m, f * reach) for f in (0.25, 0.5, 0.75)]
+        g = LagrangianGauges([lid - x for x in depths], d, self.section.half_extent_m, waves.particle_velocity_m_s, lid,
+                             time_per_step_s=self.bed.dt_s)
+        g.run(iter_dumps(frame_files(self.out / "dumps")))
+        plot_gauges(g, self.out / "gauges.png", title=self.scene.scene.name)
+        return g.summary(d)
 
     def _wave_structure(self, res, z_p, waves, exclude_m: float) -> dict:
         """The front's structure on up to WAVE_STRUCTURE_FRAMES tracked frames, read again

@@ -105,6 +105,28 @@ def _mean_sd(v):
     return float(v.mean()), float(v.std(ddof=1)) if v.size > 1 else 0.0
 
 
+def _front_quantities(group: list[dict]) -> list[tuple[str, list]]:
+    """The front's own measures, where every run of the group has them: the largest strain rate across it,
+    the Lagrangian gauges' Us, arrival scatter and eq. 3 thickness (Borg & Vogler 4.1), the sideways speed
+    <|v_perp component|>/up and the KS D of the transverse components against a normal."""
+    def every(get):
+        v = [get(s) for s in group]
+        return v if all(isinstance(x, (int, float)) and math.isfinite(x) for x in v) else None
+
+    g = lambda s, k: (s.get("wave_gauges") or {}).get(k)                                   # noqa: E731
+    t = lambda s, k: ((s.get("wave_structure") or {}).get("transverse_velocity") or {}).get(k)  # noqa: E731
+    pairs = [("strain_rate_max_per_s", every(lambda s: s.get("wave_strain_rate_max_per_s"))),
+             ("gauge_wave_speed_m_s", every(lambda s: g(s, "wave_speed_m_s"))),
+             ("gauge_front_spread_d", every(lambda s: g(s, "front_spread_d"))),
+             ("thickness_eq3_d", every(lambda s: g(s, "thickness_eq3_d"))),
+             ("thickness_d", every(lambda s: s["wave_thickness_m"] / s["particle_diameter_m"]
+                                   if s.get("wave_thickness_m") else None)),
+             ("sideways_speed_over_up", every(lambda s: t(s, "component_abs_mean_m_s") / s["wave_particle_velocity_m_s"]
+                                              if t(s, "component_abs_mean_m_s") is not None else None)),
+             ("ks_normal_statistic", every(lambda s: t(s, "ks_normal_statistic")))]
+    return [(k, v) for k, v in pairs if v is not None]
+
+
 def hugoniot(summaries: list[dict], law: dict | None = None) -> dict:
     """hugoniot.json: the points grouped by piston speed (mean, seed spread), the fits, the jump
     conditions and, with the bed's law, the continuum shock at each point."""
@@ -122,9 +144,19 @@ def hugoniot(summaries: list[dict], law: dict | None = None) -> dict:
         mass = [(c - d * a / (a - b)) / c for a, b, c, d in zip(us, up, f1, f0)]
         mom = [(g - rho_s * d * a * b) / g for g, d, a, b in zip(sig, f0, us, up)]        # (sigma - rho_s phi0 Us up)/sigma
         p = {"piston_speed_m_s": u, "runs": len(group)}
-        for name, v in (("shock_speed_m_s", us), ("particle_velocity_m_s", up), ("axial_stress_pa", sig),
-                        ("solid_fraction_behind", f1), ("solid_fraction_ahead", f0),
-                        ("mass_balance_rel_residual", mass), ("momentum_balance_rel_residual", mom)):
+        quantities = [("shock_speed_m_s", us), ("particle_velocity_m_s", up), ("axial_stress_pa", sig),
+                      ("solid_fraction_behind", f1), ("solid_fraction_ahead", f0),
+                      ("mass_balance_rel_residual", mass), ("momentum_balance_rel_residual", mom)]
+        flux = [s.get("wave_mean_flow_flux_behind_pa") for s in group]
+        if all(isinstance(x, (int, float)) for x in flux):
+            # the stress as the engine's default stress/atom gave it (the mean flow's rho u^2 counted), once beside
+            full = [g + x for g, x in zip(sig, flux)]
+            quantities += [("mean_flow_flux_behind_pa", flux), ("axial_stress_full_stress_atom_pa", full),
+                           ("momentum_balance_rel_residual_full_stress_atom",
+                            [(g - rho_s * d * a * b) / g for g, d, a, b in zip(full, f0, us, up)]),
+                           ("up_over_us", [b / a for a, b in zip(us, up)])]
+        quantities += _front_quantities(group)
+        for name, v in quantities:
             p[name], p[name + "_spread"] = _mean_sd(v)
         if law is not None:
             c = continuum_shock(p["particle_velocity_m_s"], law, p["solid_fraction_ahead"])
@@ -135,8 +167,12 @@ def hugoniot(summaries: list[dict], law: dict | None = None) -> dict:
         points.append(p)
     all_up = [s["wave_particle_velocity_m_s"] for s in summaries]
     all_us = [s["wave_speed_m_s"] for s in summaries]
+    rates = [(s["wave_sigma_zz_behind_pa"], s.get("wave_strain_rate_max_per_s")) for s in summaries]
+    rates = [(g, e) for g, e in rates if isinstance(e, (int, float)) and e > 0 and g > 0]
     return {"density_kg_m3": rho_s, "points": points, "us_up_fit": fit_line(all_up, all_us),
             "us_up_power_fit": fit_power(all_up, all_us),
+            # Borg & Vogler Fig. 14 (Swegle & Grady's steady-wave form): the front's largest strain rate ~ sigma^n
+            "strain_rate_stress_fit": fit_power(*zip(*rates)) if len(rates) >= 3 else None,
             "reference_borg_vogler": {"mesoscale_WC": "Us = 1.410 up + 399 m/s", "experiment_WC": "Us = 1.456 up + 452.8 m/s"}}
 
 
