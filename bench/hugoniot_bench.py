@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import shutil
 import sys
 import time
@@ -32,19 +33,20 @@ sys.path.insert(0, str(ROOT / "python"))
 
 import tubedem  # noqa: E402
 from tubedem.study.hugoniot import hugoniot, runs_of_sweep, write_hugoniot  # noqa: E402
-from tubedem.study.law import measure_law, write_law  # noqa: E402
+from tubedem.study.law import measure_law, run_points, stress_strain_exponent, write_law  # noqa: E402
 from tubedem.study.sweep import Sweep, plan  # noqa: E402
 
-LAW = ROOT / "bench" / "scenes" / "hugoniot_law.toml"
 SPEEDS_M_S = (2.5, 5.0, 7.5, 10.0, 15.0, 20.0)
 
 
 class Bed:
     """A Hugoniot bed: its base scene, length, the Us estimate that sizes the strokes, and its outputs."""
 
-    def __init__(self, name, scene, length_m, us_estimate, about, report, figure_suffix="", speeds=SPEEDS_M_S):
+    def __init__(self, name, scene, length_m, us_estimate, about, report, figure_suffix="", speeds=SPEEDS_M_S,
+                 seeds=3, law="hugoniot_law.toml"):
         self.name, self.scene, self.length_m, self.us_estimate = name, ROOT / "bench" / "scenes" / scene, length_m, us_estimate
         self.about, self.report, self.suffix, self.speeds = about, report, figure_suffix, speeds
+        self.seeds, self.law = seeds, ROOT / "bench" / "scenes" / law
 
     def stroke_m(self, u: float) -> float:
         """The piston travel while the front crosses 0.8 of the bed at the estimated Us."""
@@ -73,13 +75,14 @@ BEDS = {
     "jammed": Bed("jammed", "hugoniot_jammed.toml", 0.100, lambda u: 677.0 * (u / 20.0) ** 0.2,
                   "about 8,800 glass beads (E = 63 GPa, d = 1 mm), relaxation-packed to phi0 = 0.585 in a 10 mm tube "
                   "100 mm long, frictionless: above the 0.565 where the slow runs first carry load, jammed",
-                  "HUGONIOT_JAMMED.md", "_jammed", speeds=(2.5, 5.0, 10.0, 20.0)),
+                  "HUGONIOT_JAMMED.md", "_jammed", speeds=(0.25, 0.5, 1.0, 2.5, 5.0, 10.0, 20.0), seeds=5,
+                  law="hugoniot_jammed_law.toml"),     # its own law: alpha of sigma ~ eps^alpha against n
 }
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seeds", type=int, default=3)
+    ap.add_argument("--seeds", type=int, default=None, help="packing seeds a speed (default: the bed's, 3; 5 jammed)")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--out", default=None, help="the sweep's directory (default results/hugoniot<suffix of the bed>)")
     ap.add_argument("--time-jobs", action="store_true", help="also run the 20 m/s point at 1 and 2 jobs, timed")
@@ -88,14 +91,16 @@ def main() -> int:
                          "jammed: the two regimes (HUGONIOT_LOOSE.md, HUGONIOT_JAMMED.md)")
     args = ap.parse_args()
     bed = BEDS[args.bed]
+    args.seeds = args.seeds or bed.seeds
     out = Path(args.out) if args.out else ROOT / "results" / ("hugoniot" + bed.suffix)
     done = Sweep(bed.points(args.seeds), out).run(jobs=args.jobs, echo=lambda m: print(m, file=sys.stderr))
     # the runs' own wall time (a sweep that reuses finished runs takes none)
     wall = sum(sum(v for v in (p.summary.get("stage_wall_time_s") or {}).values() if v) for p in done if p.summary)
     failed = [p for p in done if p.status not in ("done", "skipped")]
-    # the bed's own compaction law from slow runs of the same beads (bench/scenes/hugoniot_law.toml)
-    law_dir = ROOT / "results" / "hugoniot_law" if args.out is None else out.parent / "hugoniot_law"
-    law_runs = Sweep(plan(LAW, {"piston.speed_m_s": [0.5]}, args.seeds), law_dir).run(jobs=args.jobs)
+    # the bed's own compaction law from slow runs of the same beads (bench/scenes/hugoniot_law.toml; the jammed bed's own)
+    law_name = bed.law.stem
+    law_dir = ROOT / "results" / law_name if args.out is None else out.parent / law_name
+    law_runs = Sweep(plan(bed.law, {"piston.speed_m_s": [0.5]}, min(args.seeds, 3)), law_dir).run(jobs=args.jobs)
     finished = [tubedem.open_run(law_dir / "runs" / p.label) for p in law_runs if p.status in ("done", "skipped")]
     if not finished:
         raise SystemExit(f"hugoniot_bench: no law run finished stable ({[p.status for p in law_runs]}); see {law_dir}")
@@ -103,6 +108,8 @@ def main() -> int:
     write_law(law, out / "compaction_law.json")
     summaries = runs_of_sweep(out)
     h = hugoniot(summaries, law)
+    if bed.name == "jammed":
+        h["jammed_exponent"] = jammed_exponent(h, finished)
     write_hugoniot(h, out, law)
     old_json = ROOT / "bench" / f"hugoniot{bed.suffix}.json"
     timing = {}
@@ -123,6 +130,20 @@ def main() -> int:
             shutil.copy(out / f"{name}.png", ROOT / "bench" / "figures" / f"{name}{bed.suffix}.png")
     write_report(bed, h, wall, args.seeds, failed, timing, structure_rows(summaries), law["phi0"])
     return 0
+
+
+def jammed_exponent(h: dict, law_runs) -> dict:
+    """alpha of the jammed bed's slow law over the stresses its shocks reach, the n = (alpha - 1)/(alpha + 1) it
+    predicts, against the measured Us ~ up^n; and the local exponent between neighbouring speeds (a c0 plateau
+    shows as it falling toward 0 at low up)."""
+    sig = [p["axial_stress_pa"] for p in h["points"]]
+    e = stress_strain_exponent([run_points(r) for r in law_runs], min(sig), max(sig))
+    pts = h["points"]
+    local = [{"from_m_s": a["piston_speed_m_s"], "to_m_s": b["piston_speed_m_s"],
+              "exponent": math.log(b["shock_speed_m_s"] / a["shock_speed_m_s"])
+              / math.log(b["particle_velocity_m_s"] / a["particle_velocity_m_s"])} for a, b in zip(pts, pts[1:])]
+    return {**e, "n_measured": h["us_up_power_fit"]["exponent"], "n_measured_ci95": h["us_up_power_fit"]["exponent_ci95"],
+            "local_exponents": local}
 
 
 def structure_rows(summaries: list[dict]) -> list[str]:
@@ -187,7 +208,7 @@ def write_report(bed, h, wall, seeds, failed, timing, structure=(), law_phi0=flo
               "bench/STRESS.md); the old stress is LIGGGHTS' stress/atom at its default keywords, which adds the mean "
               "flow's rho u^2: its residual tracks up/Us (in brackets). "
               "Continuum: the zero-friction shock of Hill & Kapila section 4.1 on the bed's own compaction law "
-              "(bench/scenes/hugoniot_law.toml, slow runs of the same beads to 15 MPa, `tubedem law`) at the "
+              f"(bench/scenes/{bed.law.name}, slow runs of the same beads to 15 MPa, `tubedem law`) at the "
               "measured up, with the DEM's difference from it in brackets; '-' where there is none: the bed ahead "
               "is denser than the law's bed starts (the law's bed is 100 mm long in a 10 mm tube, its interior at "
               f"phi0 = {law_phi0:.4f}), or the shock lies beyond the measured law.", "",
@@ -209,6 +230,19 @@ def write_report(bed, h, wall, seeds, failed, timing, structure=(), law_phi0=flo
                   "KS D, normal | excess kurtosis | gamma shape, KS p | sideways momentum share |",
                   "|---|---|---|---|---|---|---|---|---|", *structure]
     lines += front_section(h)
+    je = h.get("jammed_exponent")
+    if je:
+        lines += ["", "## The jammed exponent", "",
+                  f"The bed's own slow law (`bench/scenes/hugoniot_jammed_law.toml`, {je['runs']} seeds at 0.5 m/s): "
+                  f"sigma_zz = A eps^alpha with eps = 1 - phi0/phi, fitted per run over {1e-6 * je['sigma_range_pa'][0]:.3g}-"
+                  f"{1e-6 * je['sigma_range_pa'][1]:.3g} MPa (the stresses behind the shocks): alpha = {je['alpha']:.3f} +- "
+                  f"{je['alpha_sd']:.3f} [95% {je['alpha_ci95'][0]:.3f}, {je['alpha_ci95'][1]:.3f}] (Hertz: 1.5). A bed on "
+                  f"that law has Us ~ up^n with n = (alpha - 1)/(alpha + 1) = {je['n_predicted']:.3f} [95% "
+                  f"{je['n_predicted_ci95'][0]:.3f}, {je['n_predicted_ci95'][1]:.3f}]; measured n = {je['n_measured']:.3f} "
+                  f"[95% {je['n_measured_ci95'][0]:.3f}, {je['n_measured_ci95'][1]:.3f}].", "",
+                  "Local exponent d ln Us / d ln up between neighbouring speeds (a c0 plateau at low up would take it "
+                  "toward 0): " + ", ".join(f"{x['from_m_s']:g}-{x['to_m_s']:g} m/s {x['exponent']:.3f}"
+                                             for x in je["local_exponents"]) + "."]
     if failed:
         def why(p):
             viol = ((p.summary or {}).get("stability") or {}).get("violations") or {}

@@ -38,6 +38,7 @@ SCENES = {
                               .replace("stroke_m = 0.0008      # the front reaches the end plate after about 0.9 mm",
                                        "stroke_m = 0.005").replace('name = "tiny_shock"', 'name = "tiny_shock_loose"'),
 }
+TEST_SEED = 15485863         # the seed of the tests' scenes
 FRICTION = ("friction_length_rel_error", "friction_length_mobilised_rel_error", "K", "mu_mobilised",
             "friction_length_fit_m", "force_balance_rel_error")
 
@@ -56,6 +57,11 @@ def measure(name: str, summaries: list[dict]) -> dict:
             s["_phi1_minus_mass"] = f1 - f0 * us / (us - up)
             s["_sigma_over_momentum_minus_1"] = s["wave_sigma_zz_behind_pa"] / (rho * f0 * us * up) - 1
             s["_up_over_piston_minus_1"] = up / s["piston_speed_m_s"] - 1
+            s["_momentum_residual"] = 1 - rho * f0 * us * up / s["wave_sigma_zz_behind_pa"]
+            s["_up_over_us"] = up / us
+            flux = s.get("wave_mean_flow_flux_behind_pa")
+            if isinstance(flux, (int, float)):      # the share of the engine's full stress that is the mean flow
+                s["_mean_flow_share_of_full_stress"] = flux / (s["wave_sigma_zz_behind_pa"] + flux)
             w = s.get("wave_structure") or {}
             t = w.get("transverse_velocity") or {}
             s["_deviator_over_p_behind"] = w.get("szz_minus_p_over_p_behind")
@@ -67,7 +73,8 @@ def measure(name: str, summaries: list[dict]) -> dict:
         keys = ("wave_speed_m_s", "wave_speed_mass_balance_m_s", "wave_solid_fraction_ahead", "wave_solid_fraction_behind",
                 "_phi1_minus_mass", "_sigma_over_momentum_minus_1", "_up_over_piston_minus_1", "wave_speed_stderr_m_s",
                 "_deviator_over_p_behind", "_sideways_momentum_share", "_transverse_excess_kurtosis",
-                "_transverse_ks_normal_p", "_transverse_gamma_shape", "_transverse_ks_gamma_p")
+                "_transverse_ks_normal_p", "_transverse_gamma_shape", "_transverse_ks_gamma_p", "_momentum_residual",
+                "_up_over_us", "_mean_flow_share_of_full_stress")
     else:
         for s in summaries:
             s["_mu_ratio"] = s["mu_mobilised"] / s["mu_w"]
@@ -86,9 +93,23 @@ def main() -> int:
     ap.add_argument("--seeds", type=int, default=6)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--out", default=str(ROOT / "results" / "seeds"))
+    ap.add_argument("--scenes", default=",".join(SCENES),
+                    help="the scenes to run (default all); the others keep their entries of bench/seeds.json")
     args = ap.parse_args()
+    chosen = args.scenes.split(",")
+    unknown = [n for n in chosen if n not in SCENES]
+    if unknown:
+        raise SystemExit(f"--scenes {','.join(unknown)}: allowed {', '.join(SCENES)}")
+    old = json.loads((ROOT / "bench" / "seeds.json").read_text()) if (ROOT / "bench" / "seeds.json").is_file() else {}
     report = {}
     for name, text in SCENES.items():
+        if name not in chosen:
+            if name in old:
+                report[name] = {**old[name], "kept_from_an_earlier_run": True}
+            continue
+        if name.startswith("shock"):
+            # calibrated on seeds other than the test's own (tests/test_wave_run.py runs the scene's seed)
+            text = text.replace(f"seed = {TEST_SEED}", f"seed = {TEST_SEED + 1000}")
         out = Path(args.out) / name
         out.mkdir(parents=True, exist_ok=True)
         scene = out / f"{name}.toml"
@@ -98,6 +119,11 @@ def main() -> int:
         done = Sweep(plan(scene, {key: [value]}, args.seeds), out).run(jobs=args.jobs, echo=lambda m: print(m, file=sys.stderr))
         summaries = [p.summary for p in done if p.status in ("done", "skipped")]
         report[name] = {"runs": len(summaries), "seeds": [p.seed for p in done], **measure(name, summaries)}
+    if "janssen" not in chosen or not {"moving", "held"} <= set(chosen):
+        for k in ("janssen_analysis_variations", "held_against_moving"):
+            if k in old:
+                report[k] = {**old[k], "kept_from_an_earlier_run": True}
+        return write(report, args.seeds)
     # the analysis variations on the Janssen bed (tests/test_friction_run.py): the largest move of each quantity
     import tubedem
     from tubedem.analysis.robustness import analysis_variations
@@ -127,13 +153,19 @@ def main() -> int:
         "mu_mobilised_change_over_mu_w": stats([(v["held"]["mu_mobilised"] - v["moving"]["mu_mobilised"]) / v["held"]["mu_w"] for v in pairs]),
         "K_ratio_minus_1": stats([v["held"]["K"] / v["moving"]["K"] - 1 for v in pairs]),
         "friction_length_fit_ratio_minus_1": stats([v["held"]["friction_length_fit_m"] / v["moving"]["friction_length_fit_m"] - 1 for v in pairs])}
+    return write(report, args.seeds)
+
+
+def write(report: dict, seeds: int) -> int:
     (ROOT / "bench" / "seeds.json").write_text(json.dumps(report, indent=1) + "\n")
     lines = ["# The seed spreads behind the tests' bounds", "",
-             f"Measured by `bench/seeds_bench.py` ({args.seeds} seeds a scene, finished runs reused): the engine tests' "
+             f"Measured by `bench/seeds_bench.py` ({seeds} seeds a scene, finished runs reused): the engine tests' "
              "scenes, each bound in the tests set from these numbers (mean plus three standard deviations unless the "
-             "test says otherwise).", ""]
+             "test says otherwise). The shock scenes' seeds leave out the tests' own (15486863 + 1000 k); a scene "
+             "marked 'kept' was not run again: its numbers are an earlier run's, with the stress of that time.", ""]
     for name, r in report.items():
-        lines += [f"## {name} ({r['runs']} runs)", "", "| quantity | mean | sd | min | max |", "|---|---|---|---|---|"]
+        kept = ", kept from an earlier run" if r.get("kept_from_an_earlier_run") else ""
+        lines += [f"## {name} ({r['runs']} runs{kept})", "", "| quantity | mean | sd | min | max |", "|---|---|---|---|---|"]
         lines += [f"| {k.lstrip('_')} | {v['mean']:.4g} | {v['sd']:.3g} | {v['min']:.4g} | {v['max']:.4g} |"
                   for k, v in r.items() if isinstance(v, dict)]
         lines.append("")

@@ -126,3 +126,21 @@ def test_runs_without_unloading_frames_have_no_unloading_branch():
         measure_law([run])
     out = measure_law([fake_run(lambda p: hill_kapila(p, PHI0, SLOPE), 0)])
     assert "unloading" not in out
+
+
+def test_the_stress_strain_exponent_and_the_hugoniot_exponent_it_predicts():
+    from tubedem.study.law import stress_strain_exponent
+
+    phi0 = 0.585
+    pts = []
+    for alpha in (1.45, 1.5, 1.55):
+        eps = np.geomspace(1e-4, 2e-2, 30)
+        pts.append({"phi": phi0 / (1 - np.concatenate([[0.0], eps])),
+                    "sigma_zz_pa": np.concatenate([[0.0], 3e10 * eps**alpha])})
+    e = stress_strain_exponent(pts, 1e4, 1e8)
+    assert e["alpha"] == pytest.approx(1.5, rel=1e-9) and e["runs"] == 3
+    assert e["alpha_ci95"][0] < 1.5 < e["alpha_ci95"][1]
+    assert e["n_predicted"] == pytest.approx(0.2, rel=1e-9)
+    assert e["n_predicted_ci95"][0] < 0.2 < e["n_predicted_ci95"][1]
+    with pytest.raises(UserInputError, match="fewer than 2 runs"):
+        stress_strain_exponent(pts[:1], 1e4, 1e8)

@@ -24,7 +24,8 @@ from tubedem.errors import UserInputError
 from tubedem.geometry import piston_face_of_run
 from tubedem.io.atomic import write_text_atomic
 
-__all__ = ["run_points", "measure_law", "write_law", "read_law_table", "hill_kapila", "jammed_exponential"]
+__all__ = ["run_points", "measure_law", "write_law", "read_law_table", "hill_kapila", "jammed_exponential",
+           "stress_strain_exponent"]
 
 
 def hill_kapila(p, phi0, slope):
@@ -165,6 +166,33 @@ def unloading_branch(backs: list[dict], phi0s: list[float], rho: float, points: 
         out.update({"pressure_pa": grid.tolist(), "solid_fraction": phi.mean(axis=0).tolist(),
                     "solid_fraction_spread": (phi.std(axis=0, ddof=1) if len(backs) > 1 else 0 * grid).tolist()})
     return out
+
+
+def stress_strain_exponent(points: list[dict], sigma_lo_pa: float, sigma_hi_pa: float) -> dict:
+    """alpha of sigma_zz = A eps^alpha on each run's loading branch (``run_points`` dicts), eps = 1 - phi0/phi the
+    uniaxial strain from the run's first interior phi0, fitted in log-log over sigma_lo_pa <= sigma_zz <= sigma_hi_pa;
+    the mean over the runs with its sd and 95% interval (t over the runs), and the Hugoniot exponent it predicts for
+    a bed on that law, n = (alpha - 1)/(alpha + 1): the Rayleigh line rho0 Us up meets A (up/Us)^alpha where
+    Us ~ up^((alpha - 1)/(alpha + 1)) (1/5 for Hertz's 3/2, Gomez et al. 2012)."""
+    alphas = []
+    for q in points:
+        phi, sig = np.asarray(q["phi"], float), np.asarray(q["sigma_zz_pa"], float)
+        eps = 1.0 - phi[0] / phi
+        keep = (sig >= sigma_lo_pa) & (sig <= sigma_hi_pa) & (eps > 0)
+        if keep.sum() >= 4:
+            alphas.append(float(np.polyfit(np.log(eps[keep]), np.log(sig[keep]), 1)[0]))
+    if len(alphas) < 2:
+        raise UserInputError(f"the stress-strain exponent: fewer than 2 runs with 4 frames between "
+                             f"{sigma_lo_pa:g} and {sigma_hi_pa:g} Pa; allowed: runs that load across that range")
+    from scipy import stats
+
+    a = np.asarray(alphas)
+    mean, sd = float(a.mean()), float(a.std(ddof=1))
+    half = float(stats.t.ppf(0.975, a.size - 1) * sd / math.sqrt(a.size))
+    n_of = lambda x: (x - 1.0) / (x + 1.0)        # noqa: E731  (increasing in alpha)
+    return {"alpha": mean, "alpha_sd": sd, "alpha_ci95": [mean - half, mean + half], "runs": int(a.size),
+            "alphas": alphas, "sigma_range_pa": [sigma_lo_pa, sigma_hi_pa], "n_predicted": n_of(mean),
+            "n_predicted_ci95": [n_of(mean - half), n_of(mean + half)]}
 
 
 def write_law(law: dict, path: str | Path) -> Path:
