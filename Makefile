@@ -30,8 +30,9 @@ $(STAMP): pyproject.toml
 demo: setup
 	$(BIN)/tubedem run $(SCENE) --out $(OUT) --overwrite
 
+# every engine test must run: a missing liggghts or lmp is an error, not a skip
 test: setup
-	$(BIN)/pytest -q
+	TUBEDEM_REQUIRE_ENGINES=1 $(BIN)/pytest -q
 
 # the pure-Python tests only (no liggghts needed)
 test-fast: venv

@@ -62,19 +62,22 @@ def measure(name: str, summaries: list[dict]) -> dict:
             flux = s.get("wave_mean_flow_flux_behind_pa")
             if isinstance(flux, (int, float)):      # the share of the engine's full stress that is the mean flow
                 s["_mean_flow_share_of_full_stress"] = flux / (s["wave_sigma_zz_behind_pa"] + flux)
+                s["_share_minus_up_over_us"] = s["_mean_flow_share_of_full_stress"] - up / us
             w = s.get("wave_structure") or {}
             t = w.get("transverse_velocity") or {}
             s["_deviator_over_p_behind"] = w.get("szz_minus_p_over_p_behind")
             s["_sideways_momentum_share"] = w.get("sideways_momentum_share_front")
             s["_transverse_excess_kurtosis"] = t.get("component_excess_kurtosis")
             s["_transverse_ks_normal_p"] = t.get("ks_normal_p")
+            s["_transverse_ks_normal_statistic"] = t.get("ks_normal_statistic")
             s["_transverse_gamma_shape"] = t.get("gamma_shape")
             s["_transverse_ks_gamma_p"] = t.get("ks_gamma_p")
         keys = ("wave_speed_m_s", "wave_speed_mass_balance_m_s", "wave_solid_fraction_ahead", "wave_solid_fraction_behind",
                 "_phi1_minus_mass", "_sigma_over_momentum_minus_1", "_up_over_piston_minus_1", "wave_speed_stderr_m_s",
                 "_deviator_over_p_behind", "_sideways_momentum_share", "_transverse_excess_kurtosis",
                 "_transverse_ks_normal_p", "_transverse_gamma_shape", "_transverse_ks_gamma_p", "_momentum_residual",
-                "_up_over_us", "_mean_flow_share_of_full_stress")
+                "_up_over_us", "_mean_flow_share_of_full_stress", "_share_minus_up_over_us", "wave_thickness_m",
+                "_transverse_ks_normal_statistic")
     else:
         for s in summaries:
             s["_mu_ratio"] = s["mu_mobilised"] / s["mu_w"]

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import subprocess
 import sys
@@ -43,6 +44,20 @@ target_stress_pa = 1.0e6
 frames = 60
 fit_frames = 2
 """
+
+
+def pytest_sessionstart(session):
+    """With TUBEDEM_REQUIRE_ENGINES=1 (``make test``, so CI) a missing engine stops the suite with an error
+    instead of skipping the tests that need it: a run without engines must not pass."""
+    if os.environ.get("TUBEDEM_REQUIRE_ENGINES") != "1":
+        return
+    from tubedem.engines.lammps import lammps_executable
+
+    missing = [name for name, found in (("liggghts", shutil.which("liggghts")), ("lmp (the lammps wheel)",
+                                                                              lammps_executable())) if not found]
+    if missing:
+        raise pytest.UsageError(f"TUBEDEM_REQUIRE_ENGINES=1 and {' and '.join(missing)} not found; "
+                                "`make setup` installs both")
 
 
 def pytest_collection_modifyitems(config, items):
