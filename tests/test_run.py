@@ -15,9 +15,9 @@ from conftest import run_scene
 
 pytestmark = pytest.mark.liggghts
 
-DUMP_COLUMNS = ["id", "type", "x", "y", "z", "vx", "vy", "vz", "radius",
-                *[f"c_stress[{i}]" for i in range(1, 7)], *[f"f_force_tube[{i}]" for i in range(1, 4)]]
-SUMMARY_KEYS = ["phi0", "n_particles", "K", "friction_length_fit_m", "friction_length_theory_m",
+DUMP_COLUMNS = ["id", "type", "x", "y", "z", "vx", "vy", "vz", "radius", "mass",
+                *[f"c_virial[{i}]" for i in range(1, 7)], *[f"f_force_tube[{i}]" for i in range(1, 4)]]
+SUMMARY_KEYS = ["stress_definition", "phi0", "n_particles", "K", "friction_length_fit_m", "friction_length_theory_m",
                 "friction_length_rel_error", "stage_wall_time_s", "steps", "mu_w", "mu_p", "tube_diameter_m",
                 "particle_diameter_m", "piston_speed_m_s", "youngs_modulus_pa", "timestep_s"]
 
