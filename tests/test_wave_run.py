@@ -98,6 +98,10 @@ def test_wave_outputs_in_the_run_directory(shock_run):
     assert sum(r["used"] == "1" for r in rows) == s["wave_frames_used"]
     assert (d / "wave_front.png").stat().st_size > 10_000
     assert "pressure_pa" in open(d / "profiles.csv").readline()      # the tracked field is written
+    assert (d / "gauges.png").stat().st_size > 10_000
+    # every file the run wrote is one tubedem knows as its own, so --overwrite can replace the run
+    from tubedem.run.rundir import foreign_file
+    assert foreign_file(d) is None
 
 
 @pytest.mark.liggghts

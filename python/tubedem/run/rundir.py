@@ -37,7 +37,8 @@ MARKER = ".tubedem-run"
 # every name a run writes: folder (an fnmatch pattern of its path in the run directory, "" the top)
 # -> the fnmatch patterns of its files
 OWN_FILES = {
-    "": (MARKER, "FAILED", "summary.json", "profiles.csv", "instruments.csv", "waves.csv", "report.md", "*.png",
+    "": (MARKER, "FAILED", "summary.json", "profiles.csv", "instruments.csv", "waves.csv", "wave_structure.csv",
+         "report.md", "*.png",
          "study_*.json", ".*.tmp", "restart_forced_liggghts_*.data"),     # the last: LIGGGHTS on SIGTERM
     "inputs": ("in.*", "inc.*", "scene.toml", "*.stl", "run_*.sh"),
     "logs": ("log.*", "screen.*", "stderr.*"),
