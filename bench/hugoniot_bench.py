@@ -76,7 +76,7 @@ BEDS = {
     "jammed": Bed("jammed", "hugoniot_jammed.toml", 0.100, lambda u: 677.0 * (u / 20.0) ** 0.2,
                   "about 8,800 glass beads (E = 63 GPa, d = 1 mm), relaxation-packed to phi0 = 0.585 in a 10 mm tube "
                   "100 mm long, frictionless: above the 0.565 where the slow runs first carry load, jammed",
-                  "HUGONIOT_JAMMED.md", "_jammed", speeds=(0.25, 0.5, 1.0, 2.5, 5.0, 10.0), seeds=5,
+                  "HUGONIOT_JAMMED.md", "_jammed", speeds=(0.25, 1.0, 2.5, 10.0), seeds=3,
                   law="hugoniot_jammed_law.toml"),     # its own law for alpha; at 20 m/s the grains overlap 5.1-7.1% of r
 }
 
