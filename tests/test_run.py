@@ -77,7 +77,7 @@ def test_run_directory_contract(small_run):
     with open(out / "profiles.csv") as fh:
         rows = list(csv.DictReader(fh))
     assert list(rows[0]) == ["step", "time_s", "z_m", "solid_fraction", "sigma_zz_pa", "sigma_rr_pa",
-                             "pressure_pa", "wall_normal_pa", "wall_shear_pa", "K", "mu_mobilised", "vz_m_s", "count"]
+                             "pressure_pa", "wall_normal_pa", "wall_shear_pa", "K", "mu_mobilised", "vz_m_s", "mean_flow_flux_pa", "count"]
     assert len(rows) == summary["frames"] * summary["slices"]
     last = [r for r in rows if int(r["step"]) == max(int(r["step"]) for r in rows)]
     assert sum(int(r["count"]) for r in last) == summary["n_particles"]
