@@ -96,11 +96,11 @@ def binned_stress(frame, grains, bins, weights, n_bins: int, density_kg_m3: floa
     momentum = np.stack([np.bincount(b, m_e * v[:, a], minlength=n_bins) for a in range(3)], axis=1)
     with np.errstate(invalid="ignore", divide="ignore"):
         u = np.where(mass[:, None] > 0, momentum / mass[:, None], np.nan)
-    dv = v - np.nan_to_num(u)[b]
+    u0 = np.nan_to_num(u)          # empty bins have no entries
+    dv = v - u0[b]
     kinetic = np.stack([m_e * dv[:, a] * dv[:, c] for a, c in _AXES], axis=1)
     if prefix == FULL:             # the engine's m v v with the full velocity is in -S: take it out of the contact part
         contact = contact - np.stack([m_e * v[:, a] * v[:, c] for a, c in _AXES], axis=1)
-    u0 = np.nan_to_num(u)
     mean_flow = np.stack([mass * u0[:, a] * u0[:, c] for a, c in _AXES], axis=1)
     return BinnedStress(contact + kinetic, contact, kinetic, mass, u, mean_flow, "relative")
 

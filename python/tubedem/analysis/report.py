@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from tubedem.analysis.grain_stress import DEFINITIONS
 from tubedem.errors import UserInputError
 from tubedem.geometry import piston_face_of_run
 from tubedem.io.atomic import as_number
@@ -233,7 +234,7 @@ def report_markdown(s: dict, plots: list[Path]) -> str:
     walls = ", ".join(f"{k} {v:.1f} s" for k, v in s["stage_wall_time_s"].items() if v is not None)
     lines = [f"# tubedem run: {s['scene']}", "", head, "", "| quantity | value |", "|---|---|",
              *[r for r in rows if r], f"| wall time per stage | {walls} |", "",
-             *([f"Stresses: {s['stress_definition_text']}.", ""] if s.get("stress_definition_text") else []),
+             *([f"Stresses: {DEFINITIONS[s['stress_definition']]}.", ""] if s.get("stress_definition") in DEFINITIONS else []),
              *([_error_sentence(s), ""] if _error_sentence(s) else []),
              "Effects on in the piston stage: " + ", ".join(f"{k} ({v})" for k, v in s.get("effects", {}).items()), ""]
     lines += [f"![{p.stem}]({p.name})\n" for p in plots]

@@ -19,7 +19,6 @@ import numpy as np
 from tubedem import __version__
 from tubedem.analysis.base import run_analyses
 from tubedem.analysis.friction import fit_friction_length, window_table
-from tubedem.analysis.grain_stress import DEFINITIONS
 from tubedem.analysis.friction_error import bootstrap, dominant_part, error_parts, estimate, uniformity
 from tubedem.analysis.slices import SliceAverager, write_profiles_csv
 from tubedem.analysis.stability import GrainMaterial, InstrumentAnalysis, Instruments, Limits, StabilitySetup, thermo_rows
@@ -335,7 +334,6 @@ class Measurements:
             **(self._forces() if "wall_forces" in on else {}),
             **self._quasi_static(),
             "stress_definition": res.get("stress_definition"),
-            "stress_definition_text": DEFINITIONS.get(res.get("stress_definition"), None),
             "frames": int(len(res.timesteps)),
             "slices": int(len(res.z_centres_m)),
             "slice_width_m": float(res.dz_m[0]),
