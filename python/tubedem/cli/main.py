@@ -206,6 +206,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub.choices["theory"].set_defaults(func=run_theory)
     add_study_parser(sub)          # sets its own func
     from tubedem.cli.hugoniot import add_hugoniot_parser
+    from tubedem.cli.cell import add_cell_parser
     from tubedem.cli.law import add_law_parser
     from tubedem.cli.sweep import add_sweep_parser
 
@@ -213,6 +214,7 @@ def build_parser() -> argparse.ArgumentParser:
     from tubedem.cli.export import add_export_parser
 
     add_sweep_parser(sub)
+    add_cell_parser(sub)
     add_law_parser(sub)
     add_hugoniot_parser(sub)
     add_compare_parser(sub)

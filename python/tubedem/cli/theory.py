@@ -36,6 +36,9 @@ def _law_options(p, phi0_default=0.65):
     g.add_argument("--law", metavar="FILE",
                    help="a DEM compaction law, the compaction_law.json of `tubedem law`; replaces the Hill & "
                         "Kapila law and --phi0")
+    p.add_argument("--law-rate", type=float, metavar="PER_S",
+                   help="1/s, the strain rate to take a law of several rates at (`tubedem law CELL_DIR...`); "
+                        "within the rates it holds")
 
 
 def _mach_option(p, required=True, default=None):

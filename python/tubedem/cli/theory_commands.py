@@ -133,13 +133,18 @@ def apply_run(args) -> dict | None:
 
 
 def _load_law(args) -> CompactionLaw:
+    if getattr(args, "law_rate", None) is not None and not getattr(args, "law", None):
+        raise TheoryInputError("--law-rate", "needs --law FILE (a law of several strain rates)")
     if getattr(args, "law", None):
         from tubedem.study.law import read_law_table
 
         try:
-            return TabulatedLaw(*read_law_table(args.law))
+            return TabulatedLaw(*read_law_table(args.law, getattr(args, "law_rate", None)))
         except UserInputError as exc:
-            raise TheoryInputError("--law", str(exc)) from None
+            text = str(exc)
+            if text.startswith("--law-rate"):
+                raise TheoryInputError("--law-rate", text.removeprefix("--law-rate").lstrip(" :")) from None
+            raise TheoryInputError("--law", text) from None
         except ValueError as exc:
             raise TheoryInputError("--law", f"{args.law}: not a monotone law ({exc})") from None
     if getattr(args, "law_table", None):

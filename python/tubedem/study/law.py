@@ -24,7 +24,7 @@ from tubedem.errors import UserInputError
 from tubedem.geometry import piston_face_of_run
 from tubedem.io.atomic import write_json_atomic
 
-__all__ = ["run_points", "measure_law", "write_law", "read_law_table", "hill_kapila", "jammed_exponential",
+__all__ = ["run_points", "measure_law", "law_of_points", "write_law", "read_law_table", "hill_kapila", "jammed_exponential",
            "stress_strain_exponent"]
 
 
@@ -88,7 +88,14 @@ def _on_grid(x, y, grid):
 
 def measure_law(runs, *, points: int = 40, exclude_d: float = 2.0, density_kg_m3: float | None = None) -> dict:
     """The law of several runs (seeds): table, spread, both fits, S0 and the sound speed against p."""
-    pts = [run_points(r, exclude_d) for r in runs]
+    rho = density_kg_m3 if density_kg_m3 is not None else float(runs[0].summary["density_kg_m3"])
+    law = law_of_points([run_points(r, exclude_d) for r in runs], rho, points)
+    return {"runs": [str(r.path) for r in runs], **law}
+
+
+def law_of_points(pts: list[dict], rho: float, points: int = 40) -> dict:
+    """The law of several seeds' loading branches (``run_points`` dicts: p_pa, phi, sigma_zz_pa, and
+    ``unloading`` if every one has it) on one pressure grid: mean, spread, both fits, S0, sound speed."""
     p_top = min(float(q["p_pa"].max()) for q in pts)
     # the lowest pressure every run's loading branch (made monotone, as on the grid) has reached
     p_low = max(_first_loaded(q["p_pa"]) for q in pts)
@@ -99,8 +106,7 @@ def measure_law(runs, *, points: int = 40, exclude_d: float = 2.0, density_kg_m3
     sig = np.array([_on_grid(q["p_pa"], q["sigma_zz_pa"], grid) for q in pts])
     phi_mean, sig_mean = phi.mean(axis=0), sig.mean(axis=0)
     phi_spread = phi.std(axis=0, ddof=1) if len(pts) > 1 else np.zeros_like(phi_mean)
-    phi0 = float(np.mean([q["phi"][0] for q in pts]))
-    rho = density_kg_m3 if density_kg_m3 is not None else float(runs[0].summary["density_kg_m3"])
+    phi0 = float(np.mean([q["phi"][0] if "phi0" not in q else q["phi0"] for q in pts]))
 
     x, y = np.concatenate([[0.0], grid]), np.concatenate([[phi0], phi_mean])
     guess = max((phi_mean[0] - phi0) / grid[0], 1e-12)
@@ -114,7 +120,6 @@ def measure_law(runs, *, points: int = 40, exclude_d: float = 2.0, density_kg_m3
     with np.errstate(invalid="ignore", divide="ignore"):
         c = np.sqrt(np.gradient(sig_mean, phi_mean) / rho)
     law = {
-        "runs": [str(r.path) for r in runs],
         "pressure_pa": grid.tolist(), "solid_fraction": phi_mean.tolist(), "solid_fraction_spread": phi_spread.tolist(),
         "axial_stress_pa": sig_mean.tolist(), "sound_speed_m_s": [float(v) if math.isfinite(v) else None for v in c],
         "phi0": phi0, "density_kg_m3": rho,
@@ -124,6 +129,10 @@ def measure_law(runs, *, points: int = 40, exclude_d: float = 2.0, density_kg_m3
                                "S0_per_pa": float((ex_max - ex_phi0) / ex_pc / ex_phi0),
                                "residual_rms": rms(jammed_exponential, ex_phi0, ex_max, ex_pc)},
     }
+    if all("lateral_ratio" in q for q in pts):
+        lat = np.array([_on_grid(q["p_pa"], q["lateral_ratio"], grid) for q in pts])
+        law["lateral_ratio"] = lat.mean(axis=0).tolist()
+        law["lateral_ratio_spread"] = (lat.std(axis=0, ddof=1) if len(pts) > 1 else 0 * grid).tolist()
     if all("unloading" in q for q in pts):
         law["unloading"] = unloading_branch([q["unloading"] for q in pts], [q["phi"][0] for q in pts], rho, points)
         # the loading branch's stiffness at its top, for the ratio to the unloading one
@@ -199,12 +208,15 @@ def write_law(law: dict, path: str | Path) -> Path:
     return write_json_atomic(Path(path), law, indent=1)
 
 
-def read_law_table(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
-    """(p_pa, phi) of a compaction_law.json, with p = 0 at the measured phi0 first."""
+def read_law_table(path: str | Path, rate_per_s: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(p_pa, phi) of a compaction_law.json, with p = 0 at the measured phi0 first; a law of several
+    strain rates at ``rate_per_s`` (``tubedem.study.rate_law.load_law``)."""
+    from tubedem.study.rate_law import load_law
+
+    law = load_law(path, rate_per_s)
     try:
-        law = json.loads(Path(path).read_text())
         p, phi = np.asarray(law["pressure_pa"], float), np.asarray(law["solid_fraction"], float)
         return np.concatenate([[0.0], p]), np.concatenate([[float(law["phi0"])], phi])
-    except (OSError, ValueError, KeyError, TypeError) as exc:
+    except (KeyError, TypeError, ValueError) as exc:
         raise UserInputError(f"compaction law {path}: not a compaction_law.json of `tubedem law` "
                              f"({exc.__class__.__name__})") from None
