@@ -137,7 +137,11 @@ def law_table(cells, seeds, rates) -> list[dict]:
                                                          for c in cs]),
                "top_strain": mean_sd([c["top_strain"] for c in cs]),
                "compaction_kept": mean_sd([kept(c) for c in cs]),
-               "engine_wall_s": mean_sd([c["engine_wall_s"] for c in cs])}
+               "engine_wall_s": mean_sd([c["engine_wall_s"] for c in cs]),
+               # per seed, for the tests' bounds (tests/test_cell_run.py) and paired differences between rates
+               "per_seed": {str(s): {"phi_at_5e6": phi_at_stress(c["load"], 5e6),
+                                     "lateral_ratio_at_1e7": at_stress(c["load"], "lateral_ratio", 1e7),
+                                     "compaction_kept": kept(c)} for s, c in zip(seeds, cs)}}
         rows.append(row)
     return rows
 

@@ -187,6 +187,15 @@ def test_committed_include_files_are_the_packages():
         assert set(re.findall(r"^include inputs/(\S+)$", script.read_text(), re.M)) <= set(package), script.name
 
 
+def test_committed_cell_script_is_the_packages():
+    from tubedem.engines.includes import cell_script_text
+
+    assert (ROOT / "inputs" / "in.cell").read_text() == cell_script_text(), \
+        "inputs/in.cell is stale: run `tubedem render inputs/scenes/default.toml`"
+    used = set(re.findall(r"^include inputs/(\S+)$", cell_script_text(), re.M))
+    assert used == {"inc.materials"}
+
+
 def test_explain_names_effects_reasons_and_commands(small_scene_file):
     proc = run_cli("explain", small_scene_file)
     assert proc.returncode == 0

@@ -124,9 +124,9 @@ def _cmd_explain(args) -> int:
 
 
 def _cmd_render(args) -> int:
-    """Render the three stage scripts of a scene for its nominal bed and copy the include files
-    beside them (what inputs/ holds)."""
-    from tubedem.engines.includes import write_includes
+    """Render the three stage scripts of a scene for its nominal bed and copy the include files and
+    the cell's script beside them (what inputs/ holds)."""
+    from tubedem.engines.includes import write_cell_script, write_includes
     from tubedem.engines.render import write_stage
     from tubedem.engines.stages import nominal_values
     from tubedem.scene import load
@@ -139,6 +139,7 @@ def _cmd_render(args) -> int:
             print(write_stage(scene, stage, values, out / f"in.{stage}"))
         includes = write_includes(out)
         print(f"{out}/inc.* ({len(includes)} include files)")
+        print(write_cell_script(out))
     except OSError as exc:
         if isinstance(exc, BrokenPipeError):
             raise

@@ -5,7 +5,8 @@ installed wheel finds them as the source tree does. The rendered scripts read th
 inputs/inc.<name>``, relative to the directory LIGGGHTS runs in, so a run directory holds a copy in
 its inputs/ (:meth:`~tubedem.engines.liggghts.Liggghts.write_input`) and ``tubedem render`` writes
 one beside the scripts it renders; the repository's inputs/inc.* are that copy, which a test keeps
-equal to these files.
+equal to these files. The uniaxial-strain cell's script ``in.cell`` (``tubedem.run.cell``) is one
+fixed file beside them, every value an ``index`` variable, copied the same way.
 """
 from __future__ import annotations
 
@@ -38,3 +39,17 @@ def write_includes(dest: str | Path) -> list[Path]:
         p.write_bytes(f.read_bytes())
         out.append(p)
     return out
+
+
+CELL_SCRIPT = "in.cell"
+
+
+def cell_script_text() -> str:
+    return include_dir().joinpath(CELL_SCRIPT).read_text()
+
+
+def write_cell_script(dest: str | Path) -> Path:
+    """Copy the cell's script into folder ``dest`` (which must exist); returns the file written."""
+    p = Path(dest) / CELL_SCRIPT
+    p.write_text(cell_script_text())
+    return p

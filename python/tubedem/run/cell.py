@@ -1,6 +1,6 @@
 """The uniaxial-strain cell: a scene's bed strained along the tube at one constant rate, loaded and unloaded.
 
-The law a continuum shock needs (Hill & Kapila section 4.1; docs/theory.md 1.3) is the bed's
+The law a continuum shock needs (Hill & Kapila section 4.1; docs/theory.md 2.11) is the bed's
 sigma_zz(phi) under uniaxial strain at the rate the shock strains it. A slow piston measures it at
 one low rate and from a bed with loose end layers, and a faster piston no longer strains the bed
 uniformly. The cell has neither limit: the scene's grains are relaxation-packed (Menikoff & Kober
@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tubedem.engines.includes import include_dir
+from tubedem.engines.includes import cell_script_text
 from tubedem.engines.liggghts import LaunchProfile, Liggghts, Stage
 from tubedem.engines.stages import material_values
 from tubedem.errors import RunDirError, UserInputError
@@ -39,20 +39,22 @@ __all__ = ["CellSpec", "run_cell", "read_cell", "is_cell_dir", "CELL_COLUMNS", "
 RATE_RANGE_PER_S = (0.1, 1.0e5)       # strain rates the cell accepts, 1/s
 CELL_COLUMNS = ("step", "time_s", "branch", "strain", "solid_fraction", "sigma_zz_pa", "sigma_xx_pa",
                 "sigma_yy_pa", "pressure_pa", "wall_normal_stress_pa", "lateral_ratio", "kinetic_energy_j")
+BRANCHES = {-1: "load", 0: "hold", 1: "unload"}     # by the sign of the affine velocity gradient
 POINTS_PER_BRANCH = 400               # thermo lines over the loading branch's largest strain
 
 
 @dataclass(frozen=True)
 class CellSpec:
     """One cell run: engineering compressive ``strain_rate_per_s``, loaded until sigma_zz exceeds
-    ``max_stress_pa`` (or the strain ``max_strain``), unloaded until sigma_zz falls below
-    ``end_stress_fraction`` of the top; the period ``length_d`` grain diameters long at the scene's
+    ``max_stress_pa`` (or the strain ``max_strain``), held at that strain for ``hold_s``, unloaded
+    until sigma_zz falls below ``end_stress_fraction`` of its top; the period ``length_d`` grain diameters long at the scene's
     phi0 (``solid_fraction``: another phi0), packed with ``seed`` (default: the scene's)."""
 
     strain_rate_per_s: float
     max_stress_pa: float = 1.5e7
     max_strain: float = 0.12
     end_stress_fraction: float = 0.01
+    hold_s: float = 0.0
     length_d: float = 20.0
     seed: int | None = None
     solid_fraction: float | None = None
@@ -69,6 +71,8 @@ class CellSpec:
             raise UserInputError(f"--max-strain {self.max_strain:g}: allowed 0.001 to 0.3")
         if not (0.0 < self.end_stress_fraction < 1.0):
             raise UserInputError(f"--end-stress-fraction {self.end_stress_fraction:g}: allowed 0 < f < 1")
+        if not (math.isfinite(self.hold_s) and 0.0 <= self.hold_s <= 1.0):
+            raise UserInputError(f"--hold-s {self.hold_s:g}: allowed 0 to 1 s")
         if not (6.0 <= self.length_d <= 1000.0):
             raise UserInputError(f"--length-d {self.length_d:g}: allowed 6 to 1000 grain diameters")
         if not (1 <= self.processes <= 64):
@@ -79,15 +83,20 @@ def _values(scene: Scene, spec: CellSpec, r: np.ndarray, length_m: float) -> tup
     dt = scene.piston_step_s(float(r.min()))
     steps_max = spec.max_strain / (spec.strain_rate_per_s * dt)
     every = max(1, int(steps_max // POINTS_PER_BRANCH))
+    if every >= 10:
+        every -= every % 10              # ten samples of sigma_zz per block for the stop tests
     blocks = int(math.ceil(steps_max / every)) + 1
+    hold_every = every * max(1, int(spec.hold_s / (dt * every * POINTS_PER_BRANCH)))
+    hold = hold_every * int(math.ceil(spec.hold_s / (dt * hold_every))) if spec.hold_s > 0 else 0
     v = material_values(scene, "piston", dt, float(r.max()))
     v.pop("gravity", None)
     v.pop("rolling_friction", None)
     v.pop("cohesion_energy_density", None)
     v |= {"data": "packing/cell.data", "grain_volume": float(np.sum(sphere_volume(r))),
           "strain_rate": spec.strain_rate_per_s, "max_stress": spec.max_stress_pa, "max_strain": spec.max_strain,
-          "end_stress": spec.end_stress_fraction * spec.max_stress_pa, "thermo_every": every, "max_blocks": blocks}
-    return v, 2 * blocks * every
+          "end_fraction": spec.end_stress_fraction, "thermo_every": every, "avg_every": max(1, every // 10), "max_blocks": blocks,
+          "hold_steps": hold, "hold_every": hold_every}
+    return v, 2 * blocks * every + hold
 
 
 def _new_dir(out: Path) -> None:
@@ -132,7 +141,7 @@ def run_cell(scene: Scene, spec: CellSpec, out_dir: str | Path, *, echo=print, p
     values, total = _values(scene, spec, r, period)
     echo(f"[cell] {n} grains, period {period * 1e3:.3g} mm, phi0 {phi0:g}; strain rate "
          f"{spec.strain_rate_per_s:g} 1/s to {spec.max_stress_pa:g} Pa on {spec.processes} process(es)")
-    script = include_dir().joinpath("in.cell").read_text()
+    script = cell_script_text()
     stage = Stage("cell", "in.cell", values, total_steps=total, script_text=script)
     result = Liggghts(out, LaunchProfile(spec.processes), progress=progress).calculate(stage)
     result.checked()
@@ -148,9 +157,10 @@ def run_cell(scene: Scene, spec: CellSpec, out_dir: str | Path, *, echo=print, p
         "tube_radius_m": float(section.radius_m), "friction_tube_wall": float(scene.friction.tube_wall),
         "friction_particle": float(scene.friction.particle), "youngs_modulus_pa": float(scene.material.youngs_modulus_pa),
         "restitution": float(scene.material.restitution),
-        "max_stress_pa": spec.max_stress_pa, "max_strain": spec.max_strain,
-        "end_stress_pa": values["end_stress"], "dt_s": values["dt"], "thermo_every": values["thermo_every"],
-        "points_loading": len(load), "points_unloading": len(rows) - len(load),
+        "max_stress_pa": spec.max_stress_pa, "max_strain": spec.max_strain, "hold_s": values["hold_steps"] * values["dt"],
+        "end_stress_fraction": spec.end_stress_fraction, "dt_s": values["dt"], "thermo_every": values["thermo_every"],
+        "points_loading": len(load), "points_hold": sum(q["branch"] == "hold" for q in rows),
+        "points_unloading": sum(q["branch"] == "unload" for q in rows),
         "top_sigma_zz_pa": top["sigma_zz_pa"] if top else None, "top_strain": top["strain"] if top else None,
         "packing_time_s": t_pack, "engine_wall_s": result.wall_time_s, "processes": spec.processes,
         "engine_version": result.log.version,
@@ -173,7 +183,7 @@ def _points(log) -> list[dict]:
             szz, sxx, syy = float(run["szz"][k]), float(run["sxx"][k]), float(run["syy"][k])
             wall = float(run["swall"][k])
             rows.append({"step": step, "time_s": float(run["Time"][k]),
-                         "branch": "load" if run["vrate"][k] < 0 else "unload", "strain": float(run["strain"][k]),
+                         "branch": BRANCHES[int(np.sign(run["vrate"][k]))], "strain": float(run["strain"][k]),
                          "solid_fraction": float(run["phi"][k]), "sigma_zz_pa": szz, "sigma_xx_pa": sxx,
                          "sigma_yy_pa": syy, "pressure_pa": (sxx + syy + szz) / 3.0, "wall_normal_stress_pa": wall,
                          "lateral_ratio": wall / szz if szz > 0 else float("nan"),
@@ -197,7 +207,7 @@ def is_cell_dir(path: str | Path) -> bool:
 
 
 def read_cell(path: str | Path) -> dict:
-    """cell.json's dict with ``load`` and ``unload``: each a dict of CELL_COLUMNS arrays (floats)."""
+    """cell.json's dict with ``load``, ``hold`` and ``unload``: each a dict of CELL_COLUMNS arrays (floats)."""
     import json
 
     path = Path(path)
@@ -208,7 +218,7 @@ def read_cell(path: str | Path) -> dict:
     except (OSError, ValueError) as exc:
         raise UserInputError(f"cell directory {path}: not a finished `tubedem cell` directory "
                              f"({exc.__class__.__name__})") from None
-    for branch in ("load", "unload"):
+    for branch in BRANCHES.values():
         sel = [q for q in rows if q["branch"] == branch]
         info[branch] = {c: np.array([float(q[c]) for q in sel]) for c in CELL_COLUMNS if c != "branch"}
     info["path"] = str(path)

@@ -1,13 +1,16 @@
 """The compaction law against strain rate, from uniaxial-strain cells (``tubedem.run.cell``).
 
-A continuum shock (Hill & Kapila section 4.1; docs/theory.md 1.3) needs the law at the rate the
+A continuum shock (Hill & Kapila section 4.1; docs/theory.md 2.11) needs the law at the rate the
 shock strains the bed, not a slow piston's. :func:`measure_rate_law` groups finished cell runs by
 their strain rate and makes one law per rate from the seeds' loading branches
 (:func:`tubedem.study.law.law_of_points`: sigma_zz(phi), p(phi), their spread, the fits, the sound
 speed and the wall's lateral ratio), with the unloading branch. :func:`law_at_rate` gives the law at
 a rate between the measured ones, phi(sigma_zz) interpolated linearly in log rate on a common stress
 grid; a rate outside the measured ones is refused, never extrapolated. :func:`load_law` reads either
-kind of compaction_law.json for the theory commands. Stresses in Pa, rates in 1/s.
+kind of compaction_law.json for the theory commands. :func:`hold_relaxation` reads a cell held at
+its top strain: the stress at the end of the ramp, where it relaxes to, and the time it takes
+(sigma = sigma_inf + (sigma_0 - sigma_inf) exp(-t/tau)), the bed's compaction viscosity
+(sigma_0 - sigma_inf)/rate. Stresses in Pa, rates in 1/s, times in s.
 """
 from __future__ import annotations
 
@@ -20,7 +23,8 @@ import numpy as np
 from tubedem.errors import UserInputError
 from tubedem.study.law import law_of_points
 
-__all__ = ["cell_points", "measure_rate_law", "law_at_rate", "load_law", "is_rate_law", "RATE_LAW_KIND"]
+__all__ = ["cell_points", "measure_rate_law", "law_at_rate", "load_law", "is_rate_law", "hold_relaxation",
+           "RATE_LAW_KIND"]
 
 RATE_LAW_KIND = "compaction law at several strain rates (uniaxial-strain cells)"
 
@@ -103,7 +107,7 @@ def load_law(path: str | Path, rate_per_s: float | None = None, *, key: str = "-
     try:
         law = json.loads(Path(path).read_text())
     except (OSError, ValueError) as exc:
-        raise UserInputError(f"compaction law {path}: not a readable compaction_law.json "
+        raise UserInputError(f"compaction law {path}: not a compaction_law.json that can be read "
                              f"({exc.__class__.__name__})") from None
     if not isinstance(law, dict):
         raise UserInputError(f"compaction law {path}: not a compaction_law.json of `tubedem law`")
@@ -117,3 +121,37 @@ def load_law(path: str | Path, rate_per_s: float | None = None, *, key: str = "-
         raise UserInputError(f"{key} {rate_per_s:g}: the law {path} has no rate column (a piston run's); allowed: "
                              f"a law of `tubedem law CELL_DIR...`, or no {key}")
     return law
+
+
+def hold_relaxation(cell: dict, tail: float = 0.2) -> dict:
+    """The stress relaxation of a cell held at its top strain (``read_cell`` dict with a ``hold`` branch):
+    sigma_zz at the end of the ramp, its mean over the last ``tail`` of the hold (the relaxed stress,
+    with the sd of those points), the relaxation time tau of an exponential fit and its rms residual
+    over the drop, and the viscosity (sigma_0 - sigma_inf)/rate in Pa s."""
+    from scipy.optimize import curve_fit
+
+    load, hold = cell["load"], cell["hold"]
+    if len(hold["time_s"]) < 10:
+        raise UserInputError(f"cell directory {cell['path']}: fewer than 10 points of a hold; allowed: a cell "
+                             f"run with a hold (--hold-s)")
+    t0, s0 = float(load["time_s"][-1]), float(load["sigma_zz_pa"][-1])
+    t, s = hold["time_s"] - t0, hold["sigma_zz_pa"]
+    n_tail = max(3, int(round(tail * len(s))))
+    s_inf, s_inf_sd = float(np.mean(s[-n_tail:])), float(np.std(s[-n_tail:], ddof=1))
+    drop = s0 - s_inf
+    tau, resid = None, None
+    if drop > 0:
+        try:
+            (a, b, tau), _ = curve_fit(lambda x, a, b, c: a + b * np.exp(-x / c), t, s,
+                                       p0=(s_inf, drop, max(float(t[-1]) / 20.0, 1e-9)),
+                                       bounds=([0.0, 0.0, 1e-12], [np.inf, np.inf, 10.0 * float(t[-1])]))
+            resid = float(np.sqrt(np.mean((a + b * np.exp(-t / tau) - s) ** 2)) / drop)
+            tau = float(tau)
+        except (RuntimeError, ValueError):
+            tau = None
+    return {"strain": float(load["strain"][-1]), "solid_fraction": float(load["solid_fraction"][-1]),
+            "sigma_zz_ramp_end_pa": s0, "sigma_zz_relaxed_pa": s_inf, "sigma_zz_relaxed_sd_pa": s_inf_sd,
+            "relaxed_over_ramp_end": s_inf / s0 if s0 > 0 else None, "relaxation_time_s": tau,
+            "fit_rms_over_drop": resid, "hold_s": float(t[-1]),
+            "viscosity_pa_s": drop / float(cell["strain_rate_per_s"]),
+            "wall_normal_stress_relaxed_pa": float(np.mean(hold["wall_normal_stress_pa"][-n_tail:]))}

@@ -1,0 +1,88 @@
+"""The uniaxial-strain cell on LIGGGHTS: exact kinematics, and the law and its rate effect within the bench's seeds.
+
+Two cells of the Hugoniot bed's grains (bench/scenes/hugoniot_long.toml) at its phi ahead, seed 7,
+at 50 and 500 1/s. The bounds come from bench/cell_law.json, made by bench/cell_law_bench.py from
+five other seeds (101-105): mean +- 3 sd of the seeds for the solid fraction at 5 MPa, the wall's
+lateral ratio at 10 MPa and the compaction kept after unloading, and the paired difference of phi at
+5 MPa between the two rates, which every seed has positive (a slower strain packs the bed denser at
+the same stress), so the bound on it is one-sided as well as above and below.
+"""
+import json
+import math
+
+import numpy as np
+import pytest
+
+from conftest import ROOT, run_cli
+from tubedem.run.cell import read_cell
+
+pytestmark = pytest.mark.liggghts
+SEED = 7
+BENCH = json.loads((ROOT / "bench" / "cell_law.json").read_text())
+PHI0 = BENCH["solid_fraction_initial"]
+
+
+def per_seed(rate: float, key: str) -> np.ndarray:
+    row = next(r for r in BENCH["table"] if r["strain_rate_per_s"] == rate)
+    vals = [v[key] for s, v in row["per_seed"].items() if int(s) != SEED and v[key] is not None]
+    assert len(vals) >= 5
+    return np.asarray(vals, float)
+
+
+def bound(v: np.ndarray) -> tuple[float, float]:
+    return float(v.mean() - 3 * v.std(ddof=1)), float(v.mean() + 3 * v.std(ddof=1))
+
+
+@pytest.fixture(scope="module")
+def cells(tmp_path_factory):
+    out = {}
+    for rate in (50.0, 500.0):
+        d = tmp_path_factory.mktemp("cell") / f"rate_{rate:g}"
+        proc = run_cli("cell", ROOT / "bench" / "scenes" / "hugoniot_long.toml", "--rate", rate, "--seed", SEED,
+                       "--solid-fraction", PHI0, "--out", d)
+        assert proc.returncode == 0, proc.stderr[-3000:]
+        out[rate] = read_cell(d)
+    return out
+
+
+def phi_at(cell, s_pa):
+    s = np.maximum.accumulate(cell["load"]["sigma_zz_pa"])
+    keep = np.concatenate([[True], np.diff(s) > 0])
+    return float(np.interp(s_pa, s[keep], cell["load"]["solid_fraction"][keep]))
+
+
+def test_the_cell_strains_the_bed_uniaxially_as_its_box(cells):
+    for c in cells.values():
+        for branch in ("load", "unload"):
+            b = c[branch]
+            assert np.allclose(b["solid_fraction"], PHI0 / (1.0 - b["strain"]), rtol=1e-9)
+        # the rate: the strain grows by the engineering rate times the time, from the first step
+        lo = c["load"]
+        slope = np.polyfit(lo["time_s"], lo["strain"], 1)[0]
+        assert slope == pytest.approx(c["strain_rate_per_s"], rel=1e-6)
+        assert c["top_sigma_zz_pa"] >= 1.5e7 and c["points_loading"] >= 50 and c["points_unloading"] >= 10
+
+
+def test_the_law_lies_within_the_bench_seeds(cells):
+    for rate, c in cells.items():
+        lo, hi = bound(per_seed(rate, "phi_at_5e6"))
+        assert lo <= phi_at(c, 5e6) <= hi, rate
+        s = np.maximum.accumulate(c["load"]["sigma_zz_pa"])
+        keep = np.concatenate([[True], np.diff(s) > 0])
+        lateral = float(np.interp(1e7, s[keep], c["load"]["lateral_ratio"][keep]))
+        lo, hi = bound(per_seed(rate, "lateral_ratio_at_1e7"))
+        assert lo <= lateral <= hi, rate
+        phi_top = float(c["load"]["solid_fraction"].max())
+        kept = (float(c["unload"]["solid_fraction"][-1]) - PHI0) / (phi_top - PHI0)
+        lo, hi = bound(per_seed(rate, "compaction_kept"))
+        assert lo <= kept <= hi, rate
+
+
+def test_a_slower_strain_packs_the_bed_denser_at_the_same_stress(cells):
+    slow, fast = per_seed(50.0, "phi_at_5e6"), per_seed(500.0, "phi_at_5e6")
+    diff = slow - fast                                # paired by seed
+    assert np.all(diff > 0)
+    lo, hi = bound(diff)
+    got = phi_at(cells[50.0], 5e6) - phi_at(cells[500.0], 5e6)
+    assert max(lo, 0.0) < got <= hi
+    assert math.isfinite(got)
