@@ -33,7 +33,7 @@ sys.path.insert(0, str(ROOT / "python"))
 from tubedem.io.atomic import write_json_atomic  # noqa: E402
 from tubedem.run.cell import CellSpec, is_cell_dir, read_cell, run_cell  # noqa: E402
 from tubedem.scene import load  # noqa: E402
-from tubedem.study.hugoniot import continuum_shock  # noqa: E402
+from tubedem.study.hugoniot import continuum_shock, hugoniot_error_parts  # noqa: E402
 from tubedem.study.rate_law import law_at_rate, measure_rate_law  # noqa: E402
 
 SCENE = ROOT / "bench" / "scenes" / "hugoniot_long.toml"
@@ -197,8 +197,27 @@ def shocks(hug, per_seed, rates) -> list[dict]:
         if slow:
             c = next((q for q in slow["continuum"] if q["piston_speed_m_s"] == p["piston_speed_m_s"]), None)
             row["continuum_slow_piston_law"] = c["continuum_shock_speed_m_s"] if c else None
+        row.update(budget(p, row, rates, hug["density_kg_m3"]))
         rows.append(row)
     return rows
+
+
+def budget(p, row, rates, rho_s) -> dict:
+    """hugoniot_error_parts of Us and of the stress behind: the slow piston law, the same bed's cell law at the
+    slowest rate, the cell law at the shock's rate, the DEM (for the stress: with the mean flow, then without)."""
+    slow, r0 = row.get("continuum_slow_piston_law"), f"{min(rates):g}"
+    cell0, at_rate = row["continuum_at_rate"][r0], row["continuum_at_shock_rate"]
+    if not slow or slow[0] is None or cell0[0] is None or at_rate[0] is None:
+        return {"error_parts_us": None, "error_parts_stress": None}
+    us = [("slow piston law, 100 mm bed", slow[0], slow[1]), (f"same bed's cell law, {r0} 1/s", *cell0),
+          ("cell law at the shock's strain rate", *at_rate)]
+    rho0_up = rho_s * p["solid_fraction_ahead"] * p["particle_velocity_m_s"]
+    stress = [(n, rho0_up * m, rho0_up * sd) for n, m, sd in us]
+    stress += [("DEM, stress with the mean flow", p["axial_stress_full_stress_atom_pa"],
+                p["axial_stress_full_stress_atom_pa_spread"]),
+               ("DEM, contact stress", p["axial_stress_pa"], p["axial_stress_pa_spread"])]
+    us.append(("DEM", p["shock_speed_m_s"], p["shock_speed_m_s_spread"]))
+    return {"error_parts_us": hugoniot_error_parts(us), "error_parts_stress": hugoniot_error_parts(stress)}
 
 
 def figure(law, hug):
@@ -276,6 +295,27 @@ def report(res) -> str:
                      f"{row['shock_strain_rate_per_s']:.0f} ± {row['shock_strain_rate_spread']:.0f} | "
                      f"{row['dem_shock_speed_m_s']:.0f} ± {row['dem_shock_speed_spread']:.0f} | {cells} | "
                      f"{fmt(row['continuum_at_shock_rate'], 0)} | {'-' if d is None else f'{d:+.1%}'} | {slow_s} |")
+    lines += ["", "## The gap's budget (`tubedem.study.hugoniot.hugoniot_error_parts`)", "",
+              "ln(DEM / continuum on the slow piston law) split into steps; each part is ln(next / previous) along "
+              "the chain, so they add up to the total exactly; ± from the seed sds of the two ends in quadrature. "
+              "Preparation: the 100 mm piston bed's law (its own pour of phi0 0.5536, its loose end layers, its "
+              "non-uniform strain) against the same grains' periodic cell at the Hugoniot bed's phi0, both at 5 1/s. "
+              "Rate: the cell law at the shock's largest strain rate against 5 1/s. Residual: the DEM against that. "
+              "For the stress behind, the DEM step is split in two: the old stress (with the mean flow), then the "
+              "contact stress.", "",
+              "| piston m/s | Us: total | preparation | rate | residual | stress: total | preparation | rate "
+              "| residual | stress definition |", "|---|---|---|---|---|---|---|---|---|---|"]
+
+    def part(q):
+        return f"{q['log_part']:+.3f} ± {q['sd']:.3f}"
+
+    for row in res["shocks"]:
+        a, b = row.get("error_parts_us"), row.get("error_parts_stress")
+        if not a:
+            continue
+        lines.append(f"| {row['piston_speed_m_s']:g} | {a['total_log']:+.3f} ± {a['total_sd']:.3f} | "
+                     + " | ".join(part(q) for q in a["parts"]) + f" | {b['total_log']:+.3f} ± {b['total_sd']:.3f} | "
+                     + " | ".join(part(q) for q in b["parts"][:2]) + f" | {part(b['parts'][2])} | {part(b['parts'][3])} |")
     return "\n".join(lines) + "\n"
 
 

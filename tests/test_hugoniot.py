@@ -127,3 +127,18 @@ def test_the_old_stress_beside_and_the_fronts_measures():
         assert p["thickness_d"] == pytest.approx(4.0) and p["thickness_eq3_d"] == 2.0
         assert p["sideways_speed_over_up"] == pytest.approx(0.1) and p["gauge_wave_speed_m_s"] == p["shock_speed_m_s"]
     assert h["strain_rate_stress_fit"]["exponent"] == pytest.approx(0.8, rel=1e-9)
+
+
+def test_error_parts_add_up_to_the_total_and_name_each_step():
+    from tubedem.study.hugoniot import hugoniot_error_parts
+
+    chain = [("slow law", 117.0, 14.0), ("cell 5 1/s", 160.0, 33.0), ("cell at rate", 281.0, 30.0), ("DEM", 147.0, 7.0)]
+    out = hugoniot_error_parts(chain)
+    assert [q["to"] for q in out["parts"]] == ["cell 5 1/s", "cell at rate", "DEM"]
+    assert out["total_log"] == pytest.approx(np.log(147.0 / 117.0), rel=1e-14)
+    assert abs(out["sum_minus_total"]) < 1e-15
+    assert out["parts"][0]["log_part"] == pytest.approx(np.log(160 / 117), rel=1e-14)
+    assert out["parts"][2]["sd"] == pytest.approx(np.hypot(30 / 281, 7 / 147), rel=1e-12)
+    assert out["total_sd"] == pytest.approx(np.hypot(14 / 117, 7 / 147), rel=1e-12)
+    with pytest.raises(ValueError):
+        hugoniot_error_parts([("a", 1.0, 0.0), ("b", 0.0, 0.0)])

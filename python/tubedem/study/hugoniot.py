@@ -27,7 +27,8 @@ from scipy.optimize import brentq
 from tubedem.errors import UserInputError
 from tubedem.io.atomic import write_json_atomic
 
-__all__ = ["runs_of_sweep", "fit_line", "fit_power", "continuum_shock", "hugoniot", "write_hugoniot"]
+__all__ = ["runs_of_sweep", "fit_line", "fit_power", "continuum_shock", "hugoniot", "write_hugoniot",
+           "hugoniot_error_parts"]
 
 NEEDED = ("wave_speed_m_s", "wave_particle_velocity_m_s", "wave_sigma_zz_behind_pa", "wave_solid_fraction_behind",
           "wave_solid_fraction_ahead", "piston_speed_m_s", "density_kg_m3")
@@ -98,6 +99,26 @@ def continuum_shock(up_m_s: float, law: dict, phi_ahead: float | None = None) ->
     us = up_m_s * f1 / (f1 - phi_a)
     return {"shock_speed_m_s": float(us), "axial_stress_pa": float(rho0 * us * up_m_s), "solid_fraction": float(f1),
             "solid_fraction_ahead": phi_a}
+
+
+def hugoniot_error_parts(chain: list[tuple[str, float, float]]) -> dict:
+    """The log error of the last estimate in ``chain`` against the first, split into its steps.
+
+    ``chain`` is ``(name, mean, sd)`` from the reference (a continuum shock on some law) through each
+    change of it (another law, another rate, another stress definition) to the DEM's value. Part k
+    is ln(x_k / x_(k-1)): the parts add up to ln(x_last / x_first) exactly, whatever the values. The
+    sd of a part (and of the total) is from the two seed sds in quadrature, their seeds independent;
+    neighbouring parts share an estimate, so their errors are correlated."""
+    if len(chain) < 2 or any(not (m > 0) for _, m, _ in chain):
+        raise ValueError("hugoniot_error_parts: a chain of two or more positive estimates")
+    parts = []
+    for (na, a, sa), (nb, b, sb) in zip(chain, chain[1:]):
+        parts.append({"from": na, "to": nb, "log_part": math.log(b / a),
+                      "sd": math.hypot((sa or 0.0) / a, (sb or 0.0) / b)})
+    (n0, x0, s0), (n1, x1, s1) = chain[0], chain[-1]
+    total = math.log(x1 / x0)
+    return {"parts": parts, "total_log": total, "total_sd": math.hypot((s0 or 0.0) / x0, (s1 or 0.0) / x1),
+            "sum_minus_total": math.fsum(q["log_part"] for q in parts) - total}
 
 
 def _mean_sd(v):
