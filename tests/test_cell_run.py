@@ -2,10 +2,12 @@
 
 Two cells of the Hugoniot bed's grains (bench/scenes/hugoniot_long.toml) at its phi ahead, seed 7,
 at 50 and 500 1/s. The bounds come from bench/cell_law.json, made by bench/cell_law_bench.py from
-five other seeds (101-105): mean +- 3 sd of the seeds for the solid fraction at 5 MPa, the wall's
-lateral ratio at 10 MPa and the compaction kept after unloading, and the paired difference of phi at
-5 MPa between the two rates, which every seed has positive (a slower strain packs the bed denser at
-the same stress), so the bound on it is one-sided as well as above and below.
+five other seeds (101-105): the 99% prediction interval of one more seed, mean +- t(0.995, n-1) sd
+sqrt(1 + 1/n) (4.6 sd sqrt(1.2) for five seeds; three sd of five seeds would fail a good seed one
+time in fifty), for the solid fraction at 5 MPa, the wall's lateral ratio at 10 MPa and the
+compaction kept after unloading, and for the paired difference of phi at 5 MPa between the two
+rates, which every seed has positive (a slower strain packs the bed denser at the same stress), so
+its bound is also one-sided at zero.
 """
 import json
 import math
@@ -30,7 +32,10 @@ def per_seed(rate: float, key: str) -> np.ndarray:
 
 
 def bound(v: np.ndarray) -> tuple[float, float]:
-    return float(v.mean() - 3 * v.std(ddof=1)), float(v.mean() + 3 * v.std(ddof=1))
+    from scipy import stats
+
+    half = float(stats.t.ppf(0.995, v.size - 1) * v.std(ddof=1) * math.sqrt(1.0 + 1.0 / v.size))
+    return float(v.mean()) - half, float(v.mean()) + half
 
 
 @pytest.fixture(scope="module")
