@@ -283,18 +283,21 @@ def report(res) -> str:
               "the front (bench/HUGONIOT_LONG.md); the last column is the continuum shock on the 100 mm bed's slow piston "
               "law at 0.5 m/s (5 1/s, bench/LAW_RATE.md), the comparison before these cells. '-': beyond the measured law.", "",
               "| piston m/s | up m/s | shock strain rate 1/s | DEM Us | " + " | ".join(
-                  f"cell law {r:g} 1/s" for r in res["rates_per_s"]) + " | cell law at the shock's rate | DEM / that - 1 "
-              "| slow piston law |",
-              "|---|---|---|---|" + "---|" * len(res["rates_per_s"]) + "---|---|---|"]
+                  f"cell law {r:g} 1/s" for r in res["rates_per_s"]) + f" | DEM / cell law {res['rates_per_s'][0]:g} 1/s - 1 "
+              "| cell law at the shock's rate | DEM / that - 1 | slow piston law | DEM / that - 1 |",
+              "|---|---|---|---|" + "---|" * len(res["rates_per_s"]) + "---|---|---|---|---|"]
     for row in res["shocks"]:
         d = row["dem_over_continuum_at_shock_rate_minus_1"]
         cells = " | ".join(fmt(row["continuum_at_rate"][f"{r:g}"], 0) for r in res["rates_per_s"])
         slow = row.get("continuum_slow_piston_law")
         slow_s = "-" if not slow or slow[0] is None else f"{slow[0]:.0f} ± {slow[1]:.0f}"
+        c0 = row["continuum_at_rate"][f"{res['rates_per_s'][0]:g}"][0]
+        d0 = "-" if not c0 else f"{row['dem_shock_speed_m_s'] / c0 - 1:+.1%}"
+        ds = "-" if not slow or slow[0] is None else f"{row['dem_shock_speed_m_s'] / slow[0] - 1:+.1%}"
         lines.append(f"| {row['piston_speed_m_s']:g} | {row['particle_velocity_m_s']:.2f} | "
                      f"{row['shock_strain_rate_per_s']:.0f} ± {row['shock_strain_rate_spread']:.0f} | "
-                     f"{row['dem_shock_speed_m_s']:.0f} ± {row['dem_shock_speed_spread']:.0f} | {cells} | "
-                     f"{fmt(row['continuum_at_shock_rate'], 0)} | {'-' if d is None else f'{d:+.1%}'} | {slow_s} |")
+                     f"{row['dem_shock_speed_m_s']:.0f} ± {row['dem_shock_speed_spread']:.0f} | {cells} | {d0} | "
+                     f"{fmt(row['continuum_at_shock_rate'], 0)} | {'-' if d is None else f'{d:+.1%}'} | {slow_s} | {ds} |")
     lines += ["", "## The gap's budget (`tubedem.study.hugoniot.hugoniot_error_parts`)", "",
               "ln(DEM / continuum on the slow piston law) split into steps; each part is ln(next / previous) along "
               "the chain, so they add up to the total exactly; ± from the seed sds of the two ends in quadrature. "
