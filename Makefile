@@ -32,7 +32,7 @@ demo: setup
 
 # every engine test must run: a missing liggghts or lmp is an error, not a skip
 test: setup
-	TUBEDEM_REQUIRE_ENGINES=1 $(BIN)/pytest -q
+	TUBEDEM_REQUIRE_ENGINES=1 $(BIN)/pytest -q --durations=15
 
 # the pure-Python tests only (no liggghts needed)
 test-fast: venv

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from tubedem.errors import UserInputError
-from tubedem.study.law import hill_kapila, jammed_exponential, measure_law, read_law_table, write_law
+from tubedem.study.law import hill_kapila, jammed_exponential, measure_law, write_law
+from tubedem.study.rate_law import read_law_table
 
 PHI0, SLOPE, RHO = 0.55, 2e-7, 2500.0        # f'(0) = 2e-7 /Pa: phi 0.55 -> 0.70 at 2 MPa
 

@@ -68,7 +68,8 @@ def _scene(u: float, law: bool = False) -> str:
 @pytest.fixture(scope="module")
 def regimes(tmp_path_factory):
     import tubedem
-    from tubedem.study.law import measure_law, read_law_table, write_law
+    from tubedem.study.law import measure_law, write_law
+    from tubedem.study.rate_law import read_law_table
     from tubedem.study.predict import calibrate, predict
     from tubedem.study.regime import run_regime
 

@@ -16,6 +16,7 @@ def add_predict_parser(sub):
     p = sub.add_parser("predict", help="a dynamic DEM run against the continuum solution calibrated on it (section 4.3)")
     p.add_argument("run_dir", metavar="RUN_DIR", help="a finished DEM run with wall friction and stress profiles")
     p.add_argument("--law", required=True, metavar="FILE", help="compaction_law.json of `tubedem law` (the same beads)")
+    p.add_argument("--law-rate", type=float, metavar="PER_S", help="1/s, the strain rate to take a law of several rates at")
     p.add_argument("--calibration", metavar="RUN_DIR",
                    help="a run whose summary gives K and mu_mobilised (default: the run's own loaded slices)")
     p.add_argument("--preload-pa", type=float, default=None,
@@ -31,7 +32,7 @@ def add_predict_parser(sub):
 def cmd_predict(args) -> dict:
     from tubedem.api import open_run
     from tubedem.io.atomic import write_json_atomic
-    from tubedem.study.law import read_law_table
+    from tubedem.study.rate_law import read_law_table
     from tubedem.study.predict import calibrate, predict
 
     if not 100 <= args.cells <= 100000:
@@ -52,7 +53,7 @@ def cmd_predict(args) -> dict:
             if not isinstance(calib.get(key), (int, float)):
                 raise UserInputError(f"--calibration {args.calibration}: summary.json has no {key}; allowed: a run "
                                      f"with output.friction_length_fit = true")
-    cal, law = calibrate(s, run.profiles, read_law_table(args.law), preload_pa=args.preload_pa, calibration=calib)
+    cal, law = calibrate(s, run.profiles, read_law_table(args.law, args.law_rate), preload_pa=args.preload_pa, calibration=calib)
     result = predict(s, run.profiles, cal, law, n_cells=args.cells)
     try:
         write_json_atomic(Path(args.out), result, indent=1)

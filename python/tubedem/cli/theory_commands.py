@@ -136,7 +136,7 @@ def _load_law(args) -> CompactionLaw:
     if getattr(args, "law_rate", None) is not None and not getattr(args, "law", None):
         raise TheoryInputError("--law-rate", "needs --law FILE (a law of several strain rates)")
     if getattr(args, "law", None):
-        from tubedem.study.law import read_law_table
+        from tubedem.study.rate_law import read_law_table
 
         try:
             return TabulatedLaw(*read_law_table(args.law, getattr(args, "law_rate", None)))

@@ -24,7 +24,7 @@ from tubedem.errors import UserInputError
 from tubedem.geometry import piston_face_of_run
 from tubedem.io.atomic import write_json_atomic
 
-__all__ = ["run_points", "measure_law", "law_of_points", "write_law", "read_law_table", "hill_kapila", "jammed_exponential",
+__all__ = ["run_points", "measure_law", "law_of_points", "write_law", "hill_kapila", "jammed_exponential",
            "stress_strain_exponent"]
 
 
@@ -206,17 +206,3 @@ def stress_strain_exponent(points: list[dict], sigma_lo_pa: float, sigma_hi_pa: 
 
 def write_law(law: dict, path: str | Path) -> Path:
     return write_json_atomic(Path(path), law, indent=1)
-
-
-def read_law_table(path: str | Path, rate_per_s: float | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """(p_pa, phi) of a compaction_law.json, with p = 0 at the measured phi0 first; a law of several
-    strain rates at ``rate_per_s`` (``tubedem.study.rate_law.load_law``)."""
-    from tubedem.study.rate_law import load_law
-
-    law = load_law(path, rate_per_s)
-    try:
-        p, phi = np.asarray(law["pressure_pa"], float), np.asarray(law["solid_fraction"], float)
-        return np.concatenate([[0.0], p]), np.concatenate([[float(law["phi0"])], phi])
-    except (KeyError, TypeError, ValueError) as exc:
-        raise UserInputError(f"compaction law {path}: not a compaction_law.json of `tubedem law` "
-                             f"({exc.__class__.__name__})") from None

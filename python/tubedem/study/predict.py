@@ -104,7 +104,7 @@ def _monotone(p, phi):
 def calibrate(summary: dict, profiles, law_table: tuple[np.ndarray, np.ndarray], *, preload_pa: float | None = None,
               calibration: dict | None = None) -> tuple[Calibration, TabulatedLaw]:
     """The continuum problem of a DEM run (module docstring); ``law_table`` is (p_pa, phi) from
-    :func:`tubedem.study.law.read_law_table`, ``calibration`` a quasi-static run's summary.json.
+    :func:`tubedem.study.rate_law.read_law_table`, ``calibration`` a quasi-static run's summary.json.
 
     A bed at zero load (no ``preload_stress_pa`` in the summary) has no sound speed: S0 is taken at
     ``preload_pa`` (default DEFAULT_PRELOAD_PA). A preloaded bed (the [preload] stage) starts at its

@@ -23,7 +23,8 @@ import numpy as np
 from tubedem.errors import UserInputError
 from tubedem.study.law import law_of_points
 
-__all__ = ["cell_points", "measure_rate_law", "law_at_rate", "load_law", "is_rate_law", "hold_relaxation",
+__all__ = ["cell_points", "measure_rate_law", "law_at_rate", "load_law", "read_law_table", "is_rate_law",
+           "hold_relaxation",
            "RATE_LAW_KIND"]
 
 RATE_LAW_KIND = "compaction law at several strain rates (uniaxial-strain cells)"
@@ -121,6 +122,18 @@ def load_law(path: str | Path, rate_per_s: float | None = None, *, key: str = "-
         raise UserInputError(f"{key} {rate_per_s:g}: the law {path} has no rate column (a piston run's); allowed: "
                              f"a law of `tubedem law CELL_DIR...`, or no {key}")
     return law
+
+
+def read_law_table(path: str | Path, rate_per_s: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(p_pa, phi) of a compaction_law.json, with p = 0 at the measured phi0 first; a law of several
+    strain rates at ``rate_per_s`` (:func:`load_law`)."""
+    law = load_law(path, rate_per_s)
+    try:
+        p, phi = np.asarray(law["pressure_pa"], float), np.asarray(law["solid_fraction"], float)
+        return np.concatenate([[0.0], p]), np.concatenate([[float(law["phi0"])], phi])
+    except (KeyError, TypeError, ValueError) as exc:
+        raise UserInputError(f"compaction law {path}: not a compaction_law.json of `tubedem law` "
+                             f"({exc.__class__.__name__})") from None
 
 
 def hold_relaxation(cell: dict, tail: float = 0.2) -> dict:
