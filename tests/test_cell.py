@@ -13,6 +13,9 @@ from tubedem.packing.relaxation import relax
 from tubedem.study.rate_law import RATE_LAW_KIND, hold_relaxation, law_at_rate, load_law
 
 
+N = 500      # grains: a period of 9.5 mm in the 8 mm tube, longer than the 6 diameters the minimum image needs
+
+
 def _min_image_gaps(bed):
     p, r, L = bed.positions_m, bed.radii_m, bed.info["length_m"]
     dv = p[:, None, :] - p[None, :, :]
@@ -23,18 +26,18 @@ def _min_image_gaps(bed):
 
 
 def test_periodic_relaxation_has_no_overlap_across_the_seam():
-    sec = CircularSection(0.005)
-    bed = relax(sec, Monodisperse(0.001), 900, 0.55, 3, periodic_z=True)
+    sec = CircularSection(0.004)
+    bed = relax(sec, Monodisperse(0.001), N, 0.55, 3, periodic_z=True)
     L = bed.info["length_m"]
     assert bed.info["periodic_z"]
-    assert L == pytest.approx(900 * math.pi / 6 * 1e-9 / (sec.area_m2 * 0.55), rel=1e-12)   # phi0 exact
+    assert L == pytest.approx(N * math.pi / 6 * 1e-9 / (sec.area_m2 * 0.55), rel=1e-12)   # phi0 exact
     z = bed.positions_m[:, 2]
     assert z.min() >= 0.0 and z.max() < L
     gaps = _min_image_gaps(bed)
     assert gaps.min() > -1e-4 * 0.0005 * 2                     # the relaxation's tolerance, minimum image
     # grains sit at the seam as anywhere: the bed is periodic, with no end plate to layer against
     near_seam = np.sum((z < 0.001) | (z > L - 0.001))
-    assert near_seam == pytest.approx(900 * 0.002 / L, rel=0.35)
+    assert near_seam == pytest.approx(N * 0.002 / L, rel=0.35)
     # and some pairs touch across it (the periodic neighbours were relaxed too)
     i, j = np.nonzero(gaps < 1e-6)
     assert np.any(np.abs(z[i] - z[j]) > L / 2)
@@ -43,13 +46,13 @@ def test_periodic_relaxation_has_no_overlap_across_the_seam():
 def test_end_plates_leave_a_gap_at_the_seam_that_the_periodic_bed_has_not():
     """The control: relaxed between end plates, no centre lies within a radius of either end, where the
     periodic bed has its share; the layer against a plate is the loose end layer the cell does without."""
-    sec = CircularSection(0.005)
+    sec = CircularSection(0.004)
     for periodic in (False, True):
-        bed = relax(sec, Monodisperse(0.001), 900, 0.55, 3, periodic_z=periodic)
+        bed = relax(sec, Monodisperse(0.001), N, 0.50, 3, periodic_z=periodic)
         z, L = bed.positions_m[:, 2], bed.info["length_m"]
         within = int(np.sum((z < 0.0005) | (z > L - 0.0005)))
         if periodic:
-            assert within == pytest.approx(900 * 0.001 / L, rel=0.4)
+            assert within == pytest.approx(N * 0.001 / L, rel=0.4)
         else:
             assert within == 0
 

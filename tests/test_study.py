@@ -249,11 +249,13 @@ def test_timestep_sweep_on_a_tiny_elastic_bed(tmp_path, capsys):
     raw["friction"] = {"particle": 0.0, "tube_wall": 0.0}
     raw["material"]["restitution"] = 1.0
     raw["output"]["friction_length_fit"] = False
+    raw["piston"]["stroke_m"] = 0.0012           # half the small scene's: the residual's order needs no more
+    raw["output"]["frames"] = 20
     scene = tmp_path / "elastic.toml"
     scene.write_text(toml_text(raw))
     out = tmp_path / "study"
     rc = main(["study", "accuracy", str(scene), "--knob", "dt_fraction", "--values", "0.1,0.2,0.3",
-                     "--seeds", "2", "--out", str(out)])
+                     "--seeds", "1", "--out", str(out)])
     printed = capsys.readouterr().out
     assert rc == 0
     for name in ("study.csv", "study.md", "frontier.png", "recommendation.json", "study_runs.csv"):

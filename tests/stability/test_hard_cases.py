@@ -29,8 +29,9 @@ CASES = {
     "fast_piston": {"bed": {"solid_fraction": 0.48}, "material": {"youngs_modulus_pa": 63e9},
                     "piston": {"speed_m_s": 20.0, "stroke_m": 0.003, "target_stress_pa": 2.0e7}},
     "high_friction": {"friction": {"particle": 1.0, "tube_wall": 1.0}},
-    # small grains squeezed between large ones overlap most (relative to their radius): 0.3 MPa
-    "size_ratio_1_to_4": {"bed": {"particle_diameter_m": 0.0012, "size_ratio": 4.0, "large_volume_fraction": 0.85,
+    # small grains squeezed between large ones overlap most (relative to their radius): 0.3 MPa; the bed
+    # is relaxation-packed (the pour of 1,400 grains with a 4x smaller step took 60% of this case's time)
+    "size_ratio_1_to_4": {"packing": {"method": "relaxation"}, "bed": {"particle_diameter_m": 0.0012, "size_ratio": 4.0, "large_volume_fraction": 0.85,
                                   "length_m": 0.008, "solid_fraction": 0.55},
                           "piston": {"stroke_m": 0.001, "target_stress_pa": 3.0e5}, "output": {"frames": 60}},
     "stiff_glass_63gpa": {"material": {"youngs_modulus_pa": 63e9}, "piston": {"speed_m_s": 0.5}},
