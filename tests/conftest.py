@@ -82,7 +82,16 @@ def run_scene(text: str, directory: Path, name: str) -> Path:
     scene.write_text(text)
     proc = run_cli("run", scene, "--out", directory / "run", "--quiet")
     assert proc.returncode == 0, proc.stderr[-3000:]
+    assert_documented(directory / "run")
     return directory / "run"
+
+
+def assert_documented(run_dir: Path) -> None:
+    """Every key of the run's summary.json is in the summary contract (tubedem.run.summary_schema)."""
+    from tubedem.run.summary_schema import undocumented_keys
+
+    missing = undocumented_keys(json.loads((Path(run_dir) / "summary.json").read_text()))
+    assert not missing, f"summary.json keys not in tubedem.run.summary_schema.SUMMARY: {missing}"
 
 
 @pytest.fixture(scope="session")
@@ -100,4 +109,5 @@ def small_run(small_scene_file, tmp_path_factory):
     out = tmp_path_factory.mktemp("run") / "small"
     proc = run_cli("run", small_scene_file, "--out", out)
     assert proc.returncode == 0, proc.stderr[-3000:]
+    assert_documented(out)
     return out, json.loads((out / "summary.json").read_text()), proc

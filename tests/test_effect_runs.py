@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from conftest import SMALL_SCENE, run_cli
+from conftest import assert_documented, SMALL_SCENE, run_cli
 from tubedem.io.dumps import read_dump
 
 pytestmark = pytest.mark.liggghts
@@ -25,6 +25,7 @@ def _run(tmp_path, extra: str, name: str):
     out = tmp_path / name
     proc = run_cli("run", scene, "--out", out)
     assert proc.returncode == 0, proc.stderr[-2000:]
+    assert_documented(out)
     return out, json.loads((out / "summary.json").read_text())
 
 

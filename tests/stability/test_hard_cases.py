@@ -8,7 +8,7 @@ import json
 
 import pytest
 
-from conftest import run_cli
+from conftest import assert_documented, run_cli
 
 pytestmark = pytest.mark.liggghts
 
@@ -72,6 +72,7 @@ def test_hard_case_is_stable(tmp_path, case):
     out = tmp_path / case
     proc = run_cli("run", path, "--out", out)
     summary = json.loads((out / "summary.json").read_text())
+    assert_documented(out)
     st = summary["stability"]
     print(case, json.dumps({k: st[k] for k in ("energy_residual_max", "momentum_residual_max",
                                               "max_overlap_over_radius", "particles_lost", "contact_step_max")}))

@@ -148,6 +148,11 @@ def _cmd_render(args) -> int:
 
 
 def _cmd_schema(args) -> int:
+    if args.summary:
+        from tubedem.run.summary_schema import summary_markdown
+
+        print(summary_markdown())
+        return 0
     from tubedem.scene import schema_markdown
 
     print(schema_markdown())
@@ -198,7 +203,8 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--out", default="inputs",
                    help="directory for in.pour, in.perturb, in.piston and the include files inc.* (default inputs)")
     g.set_defaults(func=_cmd_render)
-    s = sub.add_parser("schema", help="print every scene key as a markdown table")
+    s = sub.add_parser("schema", help="print every scene key (or, with --summary, every summary.json key) as a markdown table")
+    s.add_argument("--summary", action="store_true", help="the keys of summary.json: unit, meaning, writer, when present")
     s.set_defaults(func=_cmd_schema)
     from tubedem.cli.theory import add_theory_parser, run_theory
     from tubedem.cli.study import add_study_parser
