@@ -3,7 +3,7 @@
 
 The scenes are the tests' own (tests/conftest.py SMALL_SCENE, the same held for 3 frames,
 tests/test_friction_run.py JANSSEN_SCENE, tests/test_wave_run.py SHOCK_SCENE, and that shock bed at
-phi0 = 0.46), each run for --seeds seeds (15485863 + 1000 k) through the sweep machinery, finished
+phi0 = 0.46), each run for --seeds seeds (15486863 + 1000 k, not the tests' own 15485863) through the sweep machinery, finished
 runs reused. Per scene: mean, standard deviation and range of the quantities the tests bound, and
 the wave jump conditions in both forms (docs/theory.md 2.4). Writes bench/SEEDS.md and bench/seeds.json.
 
@@ -46,7 +46,8 @@ FRICTION = ("friction_length_rel_error", "friction_length_mobilised_rel_error", 
 
 def stats(v) -> dict:
     v = np.asarray([x for x in v if x is not None], float)
-    return {"mean": float(v.mean()), "sd": float(v.std(ddof=1)), "min": float(v.min()), "max": float(v.max()), "n": int(v.size)}
+    return {"mean": float(v.mean()), "sd": float(v.std(ddof=1)), "min": float(v.min()), "max": float(v.max()), "n": int(v.size),
+            "values": v.tolist()}         # per seed, in the order of "seeds": the tests recompute their bounds
 
 
 def measure(name: str, summaries: list[dict]) -> dict:
@@ -111,9 +112,8 @@ def main() -> int:
             if name in old:
                 report[name] = {**old[name], "kept_from_an_earlier_run": True}
             continue
-        if name.startswith("shock"):
-            # calibrated on seeds other than the test's own (tests/test_wave_run.py runs the scene's seed)
-            text = text.replace(f"seed = {TEST_SEED}", f"seed = {TEST_SEED + 1000}")
+        # calibrated on seeds other than the tests' own (the engine tests run the scene's seed)
+        text = text.replace(f"seed = {TEST_SEED}", f"seed = {TEST_SEED + 1000}")
         out = Path(args.out) / name
         out.mkdir(parents=True, exist_ok=True)
         scene = out / f"{name}.toml"
@@ -153,7 +153,7 @@ def main() -> int:
             by_seed.setdefault(p.seed, {})[name] = s
     pairs = [v for v in by_seed.values() if len(v) == 2]
     report["held_against_moving"] = {
-        "runs": len(pairs),
+        "runs": len(pairs), "seeds": sorted(k for k, v in by_seed.items() if len(v) == 2),
         "mu_mobilised_change_over_mu_w": stats([(v["held"]["mu_mobilised"] - v["moving"]["mu_mobilised"]) / v["held"]["mu_w"] for v in pairs]),
         "K_ratio_minus_1": stats([v["held"]["K"] / v["moving"]["K"] - 1 for v in pairs]),
         "friction_length_fit_ratio_minus_1": stats([v["held"]["friction_length_fit_m"] / v["moving"]["friction_length_fit_m"] - 1 for v in pairs])}
@@ -165,7 +165,8 @@ def write(report: dict, seeds: int) -> int:
     lines = ["# The seed spreads behind the tests' bounds", "",
              f"Measured by `bench/seeds_bench.py` ({seeds} seeds a scene, finished runs reused): the engine tests' "
              "scenes, each bound in the tests set from these numbers (mean plus three standard deviations unless the "
-             "test says otherwise). The shock scenes' seeds leave out the tests' own (15486863 + 1000 k); a scene "
+             "test says otherwise). The seeds leave out the tests' own: they are 15486863 + 1000 k (a scene run before this "
+             "rule, marked 'kept', holds the tests' seed among its six, and no per-seed values); a scene "
              "marked 'kept' was not run again: its numbers are an earlier run's, with the stress of that time.", ""]
     for name, r in report.items():
         kept = ", kept from an earlier run" if r.get("kept_from_an_earlier_run") else ""

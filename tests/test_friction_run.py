@@ -2,9 +2,9 @@
 not move it (Hill & Kapila section 4.2; analysis/friction_error.py, analysis/robustness.py).
 
 The bed: glass beads at 6.3 GPa, d = 1 mm, D = 12 d, 24 d long, mu_w = 0.3, mu_p = 0.5, the piston
-at 0.1 m/s to 1 MPa, the fit over the last 2 frames. Every bound below comes from 6 packing seeds of
-this scene (15485863 + 1000 k, k = 0..5; bench/seeds_bench.py, bench/SEEDS.md), measured on this machine: the
-seeds' mean plus (or minus) three standard deviations, each comment giving the numbers.
+at 0.1 m/s to 1 MPa, the fit over the last 2 frames. The bounds of the first test are read from
+bench/seeds.json (bench/seeds_bench.py: six packing seeds of this scene, 15486863 + 1000 k, not the
+test's own) by tests/seedbounds.py; the analysis variations' are from the numbers in their docstring.
 """
 from __future__ import annotations
 
@@ -16,6 +16,7 @@ import pytest
 
 import tubedem
 from conftest import run_scene
+from seedbounds import all_positive, bounds
 from tubedem.analysis.robustness import analysis_variations
 
 pytestmark = pytest.mark.liggghts
@@ -60,18 +61,23 @@ def moving_run(tmp_path_factory):
 
 
 def test_the_friction_length_against_janssen_with_its_interval(moving_run):
+    """Janssen's length delta/(mu_w K), with the measured K, against l_fit and its interval. Bounds from the janssen
+    seeds of bench/seeds.json (six other than the test's), read here: mean -+ 3 sd, one-sided where every seed is."""
     s = moving_run.summary
     lo, hi = s["friction_length_fit_ci95_m"]
     assert lo < s["friction_length_fit_m"] < hi
-    assert s["K_ci95"][0] < s["K"] < s["K_ci95"][1]
-    # quasi-static: piston force = end plate + wall to 6e-4 +- 4e-4 over the seeds
-    assert s["force_balance_rel_error"] < 2e-3
-    # l_fit against delta/(mu_w K): +0.086 +- 0.049 over the seeds (0.033 to 0.145)
-    assert abs(s["friction_length_rel_error"]) < 0.24
-    # one run's interval: 10.5% +- 4.1% of l_fit wide over the seeds (5.2% to 16.6%)
-    assert (hi - lo) / s["friction_length_fit_m"] < 0.23
-    # the wall carries less than mu_w (Coulomb) and most of it: 0.934 +- 0.023 of it over the seeds
-    assert 0.86 < s["mu_mobilised"] / s["mu_w"] <= 1.0
+    for key in ("friction_length_fit_m", "K", "mu_mobilised"):
+        a, b = bounds("janssen", key)
+        assert a < s[key] < b, key
+    # quasi-static: piston force = end plate + wall
+    assert s["force_balance_rel_error"] < bounds("janssen", "force_balance_rel_error")[1]
+    # l_fit against delta/(mu_w K): positive at every seed (the wall mobilises less than mu_w)
+    assert all_positive("janssen", "friction_length_rel_error")
+    assert 0.0 < s["friction_length_rel_error"] < bounds("janssen", "friction_length_rel_error")[1]
+    # one run's interval, as wide as over the seeds
+    assert (hi - lo) / s["friction_length_fit_m"] < bounds("janssen", "_ci_width")[1]
+    # the wall carries less than mu_w (Coulomb) and most of it
+    assert bounds("janssen", "_mu_ratio")[0] < s["mu_mobilised"] / s["mu_w"] <= 1.0
 
 
 def test_the_error_parts_add_up_to_the_error(moving_run):

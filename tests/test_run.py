@@ -12,6 +12,7 @@ from tubedem.io.dumps import read_dump
 from tubedem.packing.shrink import max_overlap_over_radius
 from tubedem.io.datafile import read_data
 from conftest import run_scene
+from seedbounds import all_positive, bounds, stats
 
 pytestmark = pytest.mark.liggghts
 
@@ -43,15 +44,19 @@ def test_packing_reaches_phi0_without_overlaps(small_run):
 
 
 def test_friction_length_matches_janssen(small_run):
+    """Bounds from the 'moving' seeds of bench/seeds.json (this scene, six seeds other than the test's): mean -+ 3 sd
+    on the quantities themselves and on the error; the error one-sided at zero, as every seed has it positive (the
+    wall mobilises less than mu_w, so l_fit is longer than delta/(mu_w K)); Coulomb's limit on mu_mob exact. This
+    narrow 6 d bed is the contract test's; the comparison with its interval is tests/test_friction_run.py, at 12 d."""
     _, s, _ = small_run
     assert s["friction_length_theory_m"] == pytest.approx(s["delta_m"] / (s["mu_w"] * s["K"]))
-    # over 6 packing seeds of this scene (15485863 + 1000 k, k = 0..5; bench/SEEDS.md) the error was +0.152 +- 0.068
-    # (0.076 to 0.233): the bound is the mean plus three standard deviations. This narrow 6 d bed is
-    # the contract test's; the comparison with its interval is tests/test_friction_run.py, at 12 d
-    assert abs(s["friction_length_rel_error"]) < 0.36
-    assert 0.1 < s["K"] < 1.0
-    # Coulomb: the wall cannot carry more shear than mu_w times its normal stress (0.89-0.98 of it over the seeds)
-    assert 0.0 < s["mu_mobilised"] <= 1.05 * s["mu_w"]
+    assert all_positive("moving", "friction_length_rel_error")
+    assert 0.0 < s["friction_length_rel_error"] < bounds("moving", "friction_length_rel_error")[1]
+    for key in ("friction_length_fit_m", "K", "mu_mobilised"):
+        lo, hi = bounds("moving", key)
+        assert lo < s[key] < hi, key
+    lo, hi = bounds("moving", "_mu_ratio")
+    assert lo < s["mu_mobilised"] / s["mu_w"] <= 1.0
 
 
 def test_axial_momentum_balance(small_run):
@@ -127,10 +132,10 @@ def test_binary_frames_give_the_same_analysis_bit_for_bit(small_run, small_scene
 
 
 def test_a_held_piston_stands_still_and_the_wall_stops_sliding(small_run, small_scene_file, tmp_path):
-    """piston.hold_frames: once at the target load the piston stays put for that many frames. Paired
-    with the moving run of the same seed over 6 seeds (15485863 + 1000 k; bench/SEEDS.md): the held bed balances
-    to 1e-4 (2e-6 to 1.5e-4, against 4e-4 to 5e-3 moving), K moves by +1.0% +- 0.7%, and the wall
-    shear relaxes: mu_mob falls by 0.062 +- 0.012 of mu_w (0.051 to 0.079), as the grains stop sliding."""
+    """piston.hold_frames: once at the target load the piston stays put for that many frames. Bounds from
+    bench/seeds.json, read here: the held runs and their pairs with the moving run of the same seed, six seeds
+    other than the test's (15486863 + 1000 k; mean -+ 3 sd): the held bed balances better than the moving one, K
+    barely moves, and the wall shear relaxes (mu_mob falls at every seed, one-sided), as the grains stop sliding."""
     out, moving, _ = small_run
     import tubedem
 
@@ -142,6 +147,10 @@ def test_a_held_piston_stands_still_and_the_wall_stops_sliding(small_run, small_
     assert held.sum() == 5 and np.ptp(run.piston_z_m[held]) == 0.0
     # the same bed and script up to the stop, bit for bit: the hold starts where the moving run stopped
     assert s["piston_held_from_step"] == int(tubedem.open_run(out).profiles.step.max())
-    assert s["force_balance_rel_error"] < 4e-4                            # mean + 3 sd: 1e-4 + 3 x 6e-5
-    assert abs(s["K"] / moving["K"] - 1) < 0.031                          # 0.010 + 3 x 0.007
-    assert (s["mu_mobilised"] - moving["mu_mobilised"]) / s["mu_w"] < -0.026   # -0.062 + 3 x 0.012
+    assert s["force_balance_rel_error"] < bounds("held", "force_balance_rel_error")[1]
+    lo, hi = bounds("held_against_moving", "K_ratio_minus_1")
+    assert lo < s["K"] / moving["K"] - 1 < hi
+    drop = (s["mu_mobilised"] - moving["mu_mobilised"]) / s["mu_w"]
+    assert stats("held_against_moving", "mu_mobilised_change_over_mu_w")["max"] < 0     # every seed's falls
+    lo, hi = bounds("held_against_moving", "mu_mobilised_change_over_mu_w")
+    assert lo < drop < min(hi, 0.0)
