@@ -45,7 +45,12 @@ def test_hertz_energy_of_two_touching_spheres():
     d, r_eff, r_min = contact_overlaps(f, SECTION, piston_z_m=1.0)
     assert d == pytest.approx([delta], rel=1e-6) and r_eff == pytest.approx([R / 2])
     e_star = effective_modulus_pa(E, NU)
-    assert elastic_energy_j(d, r_eff, e_star) == pytest.approx(HERTZ_ENERGY * e_star * math.sqrt(R / 2) * delta**2.5)
+    assert e_star == pytest.approx(E / (2.0 * (1.0 - NU**2)), rel=1e-12)      # two grains of one material
+    # the energy is the work of Hertz's force F = 4/3 E* sqrt(R*) x^(3/2) up to the overlap, integrated here
+    from scipy.integrate import quad
+
+    work = quad(lambda x: 4.0 / 3.0 * e_star * math.sqrt(R / 2) * x**1.5, 0.0, delta, epsabs=0, epsrel=1e-12)[0]
+    assert elastic_energy_j(d, r_eff, e_star) == pytest.approx(work, rel=1e-9)
 
 
 def test_wall_piston_and_plate_overlaps():

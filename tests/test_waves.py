@@ -11,8 +11,9 @@ LID, DZ, UP, US, P1 = 0.040, 0.001, 20.0, 160.0, 2.0e6
 PHI0, RHO = 0.55, 2500.0
 
 
-def synthetic(n_frames=30, t_end=180e-6, width=0.0015, noise=0.0, seed=1):
-    """Profiles of a steady wave from a piston at LID moving to -z at UP: tanh front at speed US."""
+def synthetic(n_frames=30, t_end=180e-6, width=0.0015, noise=0.0, seed=1, ramp=False):
+    """Profiles of a steady wave from a piston at LID moving to -z at UP: tanh front at speed US (``ramp``: a
+    linear rise over ``width``, on which the tracker's linear interpolation between slices is exact)."""
     rng = np.random.default_rng(seed)
     edges = np.arange(0.0, LID + DZ / 2, DZ)
     z = 0.5 * (edges[:-1] + edges[1:])
@@ -21,6 +22,8 @@ def synthetic(n_frames=30, t_end=180e-6, width=0.0015, noise=0.0, seed=1):
     phi1 = PHI0 * US / (US - UP)
     front_z = LID - US * t
     step = 0.5 * (1 + np.tanh((z[None, :] - front_z[:, None]) / (width / 2)))      # 1 behind, 0 ahead
+    if ramp:
+        step = np.clip((z[None, :] - front_z[:, None]) / width + 0.5, 0.0, 1.0)
     p = P1 * step * (1 + noise * rng.standard_normal(step.shape))
     p[z[None, :] > z_p[:, None]] = 0.0                                               # above the piston: empty
     res = SliceResults(edges_m=edges, z_centres_m=z, dz_m=np.diff(edges), timesteps=np.arange(n_frames),
@@ -48,6 +51,21 @@ def test_recovers_the_speed_plateau_and_state_of_a_steady_front():
     assert s["wave_solid_fraction_behind_mass_balance"] == pytest.approx(PHI0 * US / (US - UP), rel=2e-3)
     assert s["wave_sigma_momentum_balance_measured_pa"] == pytest.approx(RHO * PHI0 * US * UP, rel=5e-3)
     assert s["wave_rise_time_s"] == pytest.approx(r.thickness_median_m / r.us_m_s)
+
+
+@pytest.mark.parametrize("level", [0.5, 0.75])
+def test_the_front_sits_where_the_profile_crosses_its_level(level):
+    """On a linear ramp 5 slices wide the front at ``level`` of the plateau is at the ramp's point of that level,
+    to rounding: measured from the piston's start, LID - z_front - w (level - 1/2), once the plateau behind it is
+    three slices long (the first frames estimate it from fewer). Levels from 1/2 up: below, the 2-slice margin
+    the plateau leaves behind the front reaches into the ramp."""
+    w = 5 * DZ
+    res, z_p, _ = synthetic(width=w, ramp=True)
+    r = WaveTracker(res, z_p, LID, exclude_m=2 * DZ, level=level).run().results
+    used = np.asarray(r.used, bool) & (np.asarray(r.front_m) - np.asarray(r.piston_m) > w + 3 * DZ)
+    assert used.sum() >= 15
+    expected = LID - (LID - US * res.times) - w * (level - 0.5)
+    assert np.max(np.abs(np.asarray(r.front_m)[used] - expected[used])) < 1e-9
 
 
 def test_noise_of_ten_percent_still_gives_us_within_two_percent():
