@@ -34,6 +34,8 @@ SCENES = {
     "held": SMALL_SCENE.replace("target_stress_pa = 1.0e6\n", "target_stress_pa = 1.0e6\nhold_frames = 5\n")
                        .replace("fit_frames = 2", "fit_frames = 5").replace('name = "small"', 'name = "small_held"'),
     "janssen": JANSSEN_SCENE,
+    # the small scene's piston stage on LAMMPS, from the same LIGGGHTS packing (tests/test_lammps_run.py)
+    "moving_lammps": SMALL_SCENE + '\n[numerics]\nengine = "lammps"\n',
     "shock": SHOCK_SCENE,
     "shock_loose": SHOCK_SCENE.replace("solid_fraction = 0.55", "solid_fraction = 0.45")
                               .replace("stroke_m = 0.0008      # the front reaches the end plate after about 0.9 mm",
@@ -85,7 +87,9 @@ def measure(name: str, summaries: list[dict]) -> dict:
             s["_mu_ratio"] = s["mu_mobilised"] / s["mu_w"]
             lo, hi = s.get("friction_length_fit_ci95_m") or (None, None)
             s["_ci_width"] = (hi - lo) / s["friction_length_fit_m"] if lo is not None else None
-        keys = (*FRICTION, "_mu_ratio", "_ci_width")
+        for s in summaries:
+            s["_momentum_residual_max"] = (s.get("stability") or {}).get("momentum_residual_max")
+        keys = (*FRICTION, "_mu_ratio", "_ci_width", "_momentum_residual_max", "piston_stress_final_pa")
     for k in keys:
         vals = [s.get(k) for s in summaries if isinstance(s.get(k), (int, float))]
         if len(vals) >= 2:
@@ -123,6 +127,10 @@ def main() -> int:
         done = Sweep(plan(scene, {key: [value]}, args.seeds), out).run(jobs=args.jobs, echo=lambda m: print(m, file=sys.stderr))
         summaries = [p.summary for p in done if p.status in ("done", "skipped")]
         report[name] = {"runs": len(summaries), "seeds": [p.seed for p in done], **measure(name, summaries)}
+    if {"moving", "moving_lammps"} <= set(chosen):
+        report["lammps_against_liggghts"] = lammps_pairs(Path(args.out), args.seeds)
+    elif "lammps_against_liggghts" in old:
+        report["lammps_against_liggghts"] = {**old["lammps_against_liggghts"], "kept_from_an_earlier_run": True}
     if "janssen" not in chosen or not {"moving", "held"} <= set(chosen):
         for k in ("janssen_analysis_variations", "held_against_moving"):
             if k in old:
@@ -158,6 +166,22 @@ def main() -> int:
         "K_ratio_minus_1": stats([v["held"]["K"] / v["moving"]["K"] - 1 for v in pairs]),
         "friction_length_fit_ratio_minus_1": stats([v["held"]["friction_length_fit_m"] / v["moving"]["friction_length_fit_m"] - 1 for v in pairs])}
     return write(report, args.seeds)
+
+
+def lammps_pairs(out: Path, seeds: int) -> dict:
+    """LAMMPS over LIGGGHTS - 1, seed by seed, on the same packing.data (tests/test_lammps_run.py)."""
+    by_seed = {}
+    for name in ("moving", "moving_lammps"):
+        for p in Sweep(plan(out / name / f"{name}.toml", {"friction.tube_wall": [0.3]}, seeds), out / name).points:
+            f = out / name / "runs" / p.label / "summary.json"
+            if f.is_file():
+                by_seed.setdefault(p.seed, {})[name] = json.loads(f.read_text())
+    pairs = {k: v for k, v in by_seed.items() if len(v) == 2}
+    keys = ("piston_stress_final_pa", "mu_mobilised", "K", "friction_length_fit_m")
+    return {"runs": len(pairs), "seeds": sorted(pairs),
+            **{f"{k}_rel_diff": stats([v["moving_lammps"][k] / v["moving"][k] - 1 for v in pairs.values()]) for k in keys},
+            "piston_steps_diff": stats([v["moving_lammps"]["steps"]["piston"] - v["moving"]["steps"]["piston"]
+                                        for v in pairs.values()])}
 
 
 def write(report: dict, seeds: int) -> int:

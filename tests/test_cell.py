@@ -1,4 +1,5 @@
-"""The uniaxial-strain cell without the engine: its periodic packing, the law of several rates, the hold's fit, bad input."""
+"""The uniaxial-strain cell without the engine: its periodic packing, the law of several rates, the hold's fit,
+bad input."""
 import json
 import math
 

@@ -62,7 +62,8 @@ def moving_run(tmp_path_factory):
 
 def test_the_friction_length_against_janssen_with_its_interval(moving_run):
     """Janssen's length delta/(mu_w K), with the measured K, against l_fit and its interval. Bounds from the janssen
-    seeds of bench/seeds.json (six other than the test's), read here: mean -+ 3 sd, one-sided where every seed is."""
+    seeds of bench/seeds.json (six other than the test's), read here: their 99% prediction interval
+    (tests/seedbounds.py), one-sided where every seed is."""
     s = moving_run.summary
     lo, hi = s["friction_length_fit_ci95_m"]
     assert lo < s["friction_length_fit_m"] < hi

@@ -1,8 +1,10 @@
 """The small scene's piston stage on LAMMPS (numerics.engine = 'lammps') against LIGGGHTS on the
-same bed. Over 6 seeds (15485863 + 1000 k; the packing stages are LIGGGHTS' for both, so each seed's
-packing.data is the same file), LAMMPS - LIGGGHTS, relative, seed by seed: l_fit -1.6% +- 5.6%,
-K +1.0% +- 6.6%, mu_mob -1.2% +- 2.4%, the final piston stress +1.0% +- 2.6%; the engines agree on
-average and a seed's pair scatters as two chaotic trajectories of a 6 d bed do. Bounds: |mean| + 3 sd."""
+same bed. The packing stages are LIGGGHTS' for both, so each seed's packing.data is the same file. The
+bounds are read from bench/seeds.json (bench/seeds_bench.py, lammps_against_liggghts and moving_lammps:
+six seeds other than the test's, LAMMPS over LIGGGHTS - 1 seed by seed, their 99% prediction interval,
+tests/seedbounds.py): the engines agree
+on average, and a seed's pair scatters as two chaotic trajectories of a 6 d bed do. This is the spread of
+the pair, not a claim of agreement within 5%: a 6 d bed does not resolve that (bench/ENGINES.md)."""
 from __future__ import annotations
 
 import hashlib
@@ -11,6 +13,7 @@ import json
 import pytest
 
 from conftest import run_scene
+from seedbounds import all_positive, bounds
 from tubedem.engines.lammps import lammps_executable
 
 pytestmark = [pytest.mark.liggghts,
@@ -27,20 +30,17 @@ def test_lammps_presses_the_same_bed_to_the_same_physics(small_run, small_scene_
     b = json.loads((run / "summary.json").read_text())
     assert b["piston_engine"] == "lammps" and b["piston_engine_version"] and a["piston_engine"] == "liggghts"
     assert _sha(run / "packing" / "packing.data") == _sha(out / "packing" / "packing.data")
-    # the budgets close on LAMMPS' piston power and wall forces: energy residual 0 on every seed,
-    # momentum 4.8e-7 +- 2.3e-7 of the piston impulse
-    assert b["stable"] and b["stability"]["energy_residual_max"] == 0.0
-    assert b["stability"]["momentum_residual_max"] < 1.2e-6
+    # the budgets close on LAMMPS' piston power and wall forces (the energy residual is 0 by construction in a
+    # dissipative run: only its momentum counterpart is a check)
+    assert b["stable"]
+    assert b["stability"]["momentum_residual_max"] < bounds("moving_lammps", "_momentum_residual_max")[1]
     # the target load is reached in the same block of thermo steps, or the next (every seed: within one)
     every = int(run.joinpath("inputs", "in.piston").read_text().split("thermo_every")[1].split()[1])
     assert abs(b["steps"]["piston"] - a["steps"]["piston"]) <= 2 * every
 
-    def rel(key):
-        return b[key] / a[key] - 1.0
-
-    assert abs(rel("piston_stress_final_pa")) < 0.087       # 0.010 + 3 x 0.026
-    assert abs(rel("mu_mobilised")) < 0.084                 # 0.012 + 3 x 0.024
-    assert abs(rel("K")) < 0.21                             # 0.010 + 3 x 0.066
-    assert abs(rel("friction_length_fit_m")) < 0.184        # 0.016 + 3 x 0.056
-    # and LAMMPS' own friction-length error: 0.142 +- 0.085 over the 6 seeds
-    assert abs(b["friction_length_rel_error"]) < 0.40
+    for key in ("piston_stress_final_pa", "mu_mobilised", "K", "friction_length_fit_m"):
+        lo, hi = bounds("lammps_against_liggghts", f"{key}_rel_diff")
+        assert lo < b[key] / a[key] - 1.0 < hi, key
+    # and LAMMPS' own friction-length error, positive at every seed as LIGGGHTS' is
+    assert all_positive("moving_lammps", "friction_length_rel_error")
+    assert 0.0 < b["friction_length_rel_error"] < bounds("moving_lammps", "friction_length_rel_error")[1]

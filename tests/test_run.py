@@ -44,7 +44,8 @@ def test_packing_reaches_phi0_without_overlaps(small_run):
 
 
 def test_friction_length_matches_janssen(small_run):
-    """Bounds from the 'moving' seeds of bench/seeds.json (this scene, six seeds other than the test's): mean -+ 3 sd
+    """Bounds from the 'moving' seeds of bench/seeds.json (this scene, six seeds other than the test's): their
+    99% prediction interval (tests/seedbounds.py)
     on the quantities themselves and on the error; the error one-sided at zero, as every seed has it positive (the
     wall mobilises less than mu_w, so l_fit is longer than delta/(mu_w K)); Coulomb's limit on mu_mob exact. This
     narrow 6 d bed is the contract test's; the comparison with its interval is tests/test_friction_run.py, at 12 d."""
@@ -134,7 +135,8 @@ def test_binary_frames_give_the_same_analysis_bit_for_bit(small_run, small_scene
 def test_a_held_piston_stands_still_and_the_wall_stops_sliding(small_run, small_scene_file, tmp_path):
     """piston.hold_frames: once at the target load the piston stays put for that many frames. Bounds from
     bench/seeds.json, read here: the held runs and their pairs with the moving run of the same seed, six seeds
-    other than the test's (15486863 + 1000 k; mean -+ 3 sd): the held bed balances better than the moving one, K
+    other than the test's (15486863 + 1000 k; their 99% prediction interval, tests/seedbounds.py): the held bed
+    balances better than the moving one, K
     barely moves, and the wall shear relaxes (mu_mob falls at every seed, one-sided), as the grains stop sliding."""
     out, moving, _ = small_run
     import tubedem

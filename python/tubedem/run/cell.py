@@ -47,8 +47,8 @@ POINTS_PER_BRANCH = 400               # thermo lines over the loading branch's l
 class CellSpec:
     """One cell run: engineering compressive ``strain_rate_per_s``, loaded until sigma_zz exceeds
     ``max_stress_pa`` (or the strain ``max_strain``), held at that strain for ``hold_s``, unloaded
-    until sigma_zz falls below ``end_stress_fraction`` of its top; the period ``length_d`` grain diameters long at the scene's
-    phi0 (``solid_fraction``: another phi0), packed with ``seed`` (default: the scene's)."""
+    until sigma_zz falls below ``end_stress_fraction`` of its top; the period ``length_d`` grain diameters long
+    at the scene's phi0 (``solid_fraction``: another phi0), packed with ``seed`` (default: the scene's)."""
 
     strain_rate_per_s: float
     max_stress_pa: float = 1.5e7
@@ -94,7 +94,8 @@ def _values(scene: Scene, spec: CellSpec, r: np.ndarray, length_m: float) -> tup
     v.pop("cohesion_energy_density", None)
     v |= {"data": "packing/cell.data", "grain_volume": float(np.sum(sphere_volume(r))),
           "strain_rate": spec.strain_rate_per_s, "max_stress": spec.max_stress_pa, "max_strain": spec.max_strain,
-          "end_fraction": spec.end_stress_fraction, "thermo_every": every, "avg_every": max(1, every // 10), "max_blocks": blocks,
+          "end_fraction": spec.end_stress_fraction, "thermo_every": every, "avg_every": max(1, every // 10),
+          "max_blocks": blocks,
           "hold_steps": hold, "hold_every": hold_every}
     return v, 2 * blocks * every + hold
 
