@@ -33,3 +33,10 @@ def test_schema_command_prints_the_summary_table():
     assert lines[0].startswith("| key | unit | meaning |") and len(lines) == len(SUMMARY) + 2
     assert "`wave_speed_m_s` | m/s |" in proc.stdout
     assert summary_markdown() == proc.stdout.strip()
+
+
+def test_the_docs_hold_the_current_table():
+    from conftest import ROOT
+
+    text = (ROOT / "docs" / "summary.md").read_text()
+    assert summary_markdown() in text, "docs/summary.md is stale: regenerate it from `tubedem schema --summary`"
