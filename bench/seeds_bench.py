@@ -24,6 +24,7 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 from conftest import SMALL_SCENE  # noqa: E402
 from test_friction_run import JANSSEN_SCENE  # noqa: E402
+from test_unload_run import UNLOAD_SCENE  # noqa: E402
 from test_wave_run import SHOCK_SCENE  # noqa: E402
 from tubedem.study.sweep import Sweep, plan  # noqa: E402
 from tubedem.io.atomic import write_json_atomic  # noqa: E402
@@ -36,6 +37,7 @@ SCENES = {
     "janssen": JANSSEN_SCENE,
     # the small scene's piston stage on LAMMPS, from the same LIGGGHTS packing (tests/test_lammps_run.py)
     "moving_lammps": SMALL_SCENE + '\n[numerics]\nengine = "lammps"\n',
+    "unload": UNLOAD_SCENE,                 # tests/test_unload_run.py: pressed to 5 MPa and unloaded
     "shock": SHOCK_SCENE,
     "shock_loose": SHOCK_SCENE.replace("solid_fraction = 0.55", "solid_fraction = 0.45")
                               .replace("stroke_m = 0.0008      # the front reaches the end plate after about 0.9 mm",
@@ -123,9 +125,13 @@ def main() -> int:
         scene = out / f"{name}.toml"
         scene.write_text(text)
         key = "friction.tube_wall"
-        value = 0.0 if name.startswith("shock") else 0.3
+        value = 0.0 if name.startswith("shock") or name == "unload" else 0.3      # the scene's own wall
         done = Sweep(plan(scene, {key: [value]}, args.seeds), out).run(jobs=args.jobs, echo=lambda m: print(m, file=sys.stderr))
         summaries = [p.summary for p in done if p.status in ("done", "skipped")]
+        if name == "unload":
+            report[name] = {"runs": len(summaries), "seeds": [p.seed for p in done],
+                            **unload_measure([out / "runs" / p.label for p in done if p.status in ("done", "skipped")])}
+            continue
         report[name] = {"runs": len(summaries), "seeds": [p.seed for p in done], **measure(name, summaries)}
     if {"moving", "moving_lammps"} <= set(chosen):
         report["lammps_against_liggghts"] = lammps_pairs(Path(args.out), args.seeds)
@@ -166,6 +172,33 @@ def main() -> int:
         "K_ratio_minus_1": stats([v["held"]["K"] / v["moving"]["K"] - 1 for v in pairs]),
         "friction_length_fit_ratio_minus_1": stats([v["held"]["friction_length_fit_m"] / v["moving"]["friction_length_fit_m"] - 1 for v in pairs])}
     return write(report, args.seeds)
+
+
+def unload_measure(run_dirs) -> dict:
+    """What tests/test_unload_run.py bounds, per run: the share of the piston's work the bed gives back on the way
+    out, the elastic energy it held at the turn over that work, the share left at the end, the compaction kept
+    (the law's unloading branch) and the frames written after the turn."""
+    import csv
+
+    import tubedem
+    from tubedem.study.law import measure_law
+
+    q = {k: [] for k in ("_work_returned", "_elastic_over_work_at_turn", "_elastic_left_share", "_compaction_kept",
+                         "_frames_out")}
+    for d in run_dirs:
+        run = tubedem.open_run(d)
+        rev = run.summary["piston_reversed_from_step"]
+        rows = list(csv.DictReader(open(run.path / "instruments.csv")))
+        step = np.array([int(r["step"]) for r in rows])
+        work = np.array([float(r["piston_work_j"]) for r in rows])
+        u_el = np.array([float(r["elastic_energy_j"]) for r in rows])
+        i = np.nonzero(step <= rev)[0][-1]
+        q["_work_returned"].append((work[i] - work[-1]) / work[i])
+        q["_elastic_over_work_at_turn"].append(u_el[i] / work[i])
+        q["_elastic_left_share"].append(u_el[-1] / u_el[i])
+        q["_compaction_kept"].append(measure_law([run])["unloading"]["compaction_kept"])
+        q["_frames_out"].append(float((run.profiles.step > rev).sum()))
+    return {k: stats(v) for k, v in q.items()}
 
 
 def lammps_pairs(out: Path, seeds: int) -> dict:

@@ -1,7 +1,8 @@
 """A piston that backs out (piston.unload) on a small glass bed: the face is tracked through the
 reversal (no grain above it, the budgets close), the bed gives back the elastic energy it stored, and
-the compaction law gains its unloading branch. Bounds from 6 seeds (15485863 + 1000 k, 634 grains,
-pressed to 5 MPa and unloaded), mean +- 3 sd, as each assertion says."""
+the compaction law gains its unloading branch. Bounds read from bench/seeds.json ('unload': six seeds
+other than the test's, 15486863 + 1000 k, 634 grains pressed to 5 MPa and unloaded; bench/seeds_bench.py),
+their 99% prediction interval (tests/seedbounds.py), one-sided where the physics is."""
 from __future__ import annotations
 
 import csv
@@ -11,6 +12,7 @@ import numpy as np
 import pytest
 
 from conftest import run_scene
+from seedbounds import bounds
 
 pytestmark = pytest.mark.liggghts
 
@@ -60,7 +62,7 @@ def test_an_unloaded_bed_gives_back_its_elastic_energy(tmp_path):
     assert s["stability"]["stable"], s["stability"]["violations"]      # no grain beyond the face on the way out
     rev = s["piston_reversed_from_step"]
     out = run.profiles.step > rev
-    assert out.sum() >= 5                                                # 8 or 9 on every seed
+    assert out.sum() >= bounds("unload", "_frames_out")[0]
     log = (run.path / "logs" / "log.piston").read_text()
     end = float(re.search(r"^tubedem: piston unloaded at step \d+ with piston force (\S+) N", log, re.M).group(1))
     assert end < 0.01 * 5.0e6 * np.pi * 0.004**2
@@ -72,12 +74,16 @@ def test_an_unloaded_bed_gives_back_its_elastic_energy(tmp_path):
     u_el = np.array([float(r["elastic_energy_j"]) for r in rows])
     i = np.nonzero(step <= rev)[0][-1]
     returned = (work[i] - work[-1]) / work[i]
-    # the bed pushes the piston back with the Hertz energy it held: 0.570 +- 0.072 of the work (0.465
-    # to 0.667), never more than it stored at the turn (0.66 to 0.78), and almost none is left
-    assert 0.35 < returned < u_el[i] / work[i]
-    assert u_el[-1] < 0.01 * u_el[i]
+    # the bed pushes the piston back with the Hertz energy it held, never more than it stored at the turn
+    # (energy: one-sided), and almost none is left
+    lo, hi = bounds("unload", "_work_returned")
+    assert lo < returned < min(hi, u_el[i] / work[i])
+    lo, hi = bounds("unload", "_elastic_over_work_at_turn")
+    assert lo < u_el[i] / work[i] < min(hi, 1.0)
+    assert u_el[-1] / u_el[i] < bounds("unload", "_elastic_left_share")[1]
 
     un = measure_law([run])["unloading"]
-    # a Hertz bed pressed from a dense start gives back its compaction: kept 0.036 +- 0.051 (-0.041 to 0.091)
-    assert abs(un["compaction_kept"]) < 0.19
+    # a Hertz bed pressed from a dense start gives back its compaction (the seeds keep -0.04 to +0.10 of it)
+    lo, hi = bounds("unload", "_compaction_kept")
+    assert lo < un["compaction_kept"] < hi
     assert un["end_solid_fraction"] < un["reversal_solid_fraction"]
