@@ -24,6 +24,7 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 from conftest import SMALL_SCENE  # noqa: E402
 from test_friction_run import JANSSEN_SCENE  # noqa: E402
+from test_regime_run import _scene as regime_scene  # noqa: E402
 from test_unload_run import UNLOAD_SCENE  # noqa: E402
 from test_wave_run import SHOCK_SCENE  # noqa: E402
 from tubedem.study.sweep import Sweep, plan  # noqa: E402
@@ -104,13 +105,13 @@ def main() -> int:
     ap.add_argument("--seeds", type=int, default=6)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--out", default=str(ROOT / "results" / "seeds"))
-    ap.add_argument("--scenes", default=",".join(SCENES),
+    ap.add_argument("--scenes", default=",".join([*SCENES, "regime"]),
                     help="the scenes to run (default all); the others keep their entries of bench/seeds.json")
     args = ap.parse_args()
     chosen = args.scenes.split(",")
-    unknown = [n for n in chosen if n not in SCENES]
+    unknown = [n for n in chosen if n not in SCENES and n != "regime"]
     if unknown:
-        raise SystemExit(f"--scenes {','.join(unknown)}: allowed {', '.join(SCENES)}")
+        raise SystemExit(f"--scenes {','.join(unknown)}: allowed {', '.join([*SCENES, 'regime'])}")
     old = json.loads((ROOT / "bench" / "seeds.json").read_text()) if (ROOT / "bench" / "seeds.json").is_file() else {}
     report = {}
     for name, text in SCENES.items():
@@ -133,6 +134,10 @@ def main() -> int:
                             **unload_measure([out / "runs" / p.label for p in done if p.status in ("done", "skipped")])}
             continue
         report[name] = {"runs": len(summaries), "seeds": [p.seed for p in done], **measure(name, summaries)}
+    if "regime" in chosen:
+        report["regime"] = regime_measure(Path(args.out) / "regime", args.seeds, args.jobs)
+    elif "regime" in old:
+        report["regime"] = {**old["regime"], "kept_from_an_earlier_run": True}
     if {"moving", "moving_lammps"} <= set(chosen):
         report["lammps_against_liggghts"] = lammps_pairs(Path(args.out), args.seeds)
     elif "lammps_against_liggghts" in old:
@@ -172,6 +177,48 @@ def main() -> int:
         "K_ratio_minus_1": stats([v["held"]["K"] / v["moving"]["K"] - 1 for v in pairs]),
         "friction_length_fit_ratio_minus_1": stats([v["held"]["friction_length_fit_m"] / v["moving"]["friction_length_fit_m"] - 1 for v in pairs])}
     return write(report, args.seeds)
+
+
+def regime_measure(out: Path, seeds: int, jobs: int) -> dict:
+    """tests/test_regime_run.py's preloaded bed at 1 and 16 m/s and its law run, per seed, each held against the
+    continuum calibrated on it (tubedem.study.regime): what that test bounds."""
+    import tubedem
+    from tubedem.study.law import measure_law, write_law
+    from tubedem.study.predict import calibrate, predict
+    from tubedem.study.rate_law import read_law_table
+    from tubedem.study.regime import run_regime
+
+    runs = {}
+    for name, text, wall in (("law", regime_scene(0.5, law=True), 0.0), ("u1", regime_scene(1.0), 0.3),
+                             ("u16", regime_scene(16.0), 0.3)):
+        d = out / name
+        d.mkdir(parents=True, exist_ok=True)
+        (d / f"{name}.toml").write_text(text.replace(f"seed = {TEST_SEED}", f"seed = {TEST_SEED + 1000}"))
+        done = Sweep(plan(d / f"{name}.toml", {"friction.tube_wall": [wall]}, seeds), d).run(
+            jobs=jobs, echo=lambda m: print(m, file=sys.stderr))
+        for p in done:
+            if p.status in ("done", "skipped"):
+                runs.setdefault(p.seed, {})[name] = tubedem.open_run(d / "runs" / p.label)
+    q = {k: [] for k in ("preload_stress_pa", "mach_lead_continuum_u1", "decay_rate_continuum_u1", "decay_rate_dem_u1",
+                         "mach_lead_dem_u1", "mach_lead_dem_u16", "mach_lead_continuum_u16", "amplitude_late_dem_pa_u16",
+                         "amplitude_late_dem_pa_u1")}
+    used = []
+    for seed, r in sorted(runs.items()):
+        if len(r) < 3:
+            continue
+        table = read_law_table(write_law(measure_law([r["law"]]), out / f"law_{seed}.json"))
+        res = {}
+        for u in ("u1", "u16"):
+            run = r[u]
+            cal, law = calibrate(run.summary, run.profiles, table)
+            res[u] = run_regime(predict(run.summary, run.profiles, cal, law), run.profiles, run.summary)[0]
+        used.append(seed)
+        q["preload_stress_pa"].append(r["u1"].summary["preload_stress_pa"])
+        for u in ("u1", "u16"):
+            for k in ("mach_lead_continuum", "decay_rate_continuum", "decay_rate_dem", "mach_lead_dem", "amplitude_late_dem_pa"):
+                if f"{k}_{u}" in q:
+                    q[f"{k}_{u}"].append(getattr(res[u], k))
+    return {"runs": len(used), "seeds": used, **{k: stats(v) for k, v in q.items()}}
 
 
 def unload_measure(run_dirs) -> dict:

@@ -3,13 +3,15 @@ tube, 30 mm, pressed to 0.1 MPa by the [preload] stage, mu_w = 0.3), each run he
 continuum calibrated on it (tubedem theory predict, tubedem.study.regime). Below the critical piston
 speed (1 m/s, M_p = 0.0025) the leading shock loses its strength: the continuum's front runs at the
 sound speed and decays as e^(-t~/2), and the DEM's front decays and runs below it. Above it (16 m/s,
-M_p = 0.04) the DEM keeps a finite leading shock: its front is supersonic. Bounds from 6 seeds
-(15485863 + 1000 k, each with its own law run), mean +- 3 sd, as each assertion says."""
+M_p = 0.04) the DEM keeps a finite leading shock: its front is supersonic. Bounds read from bench/seeds.json
+('regime': six seeds other than the test's, 15486863 + 1000 k, each with its own law run; bench/seeds_bench.py),
+their 99% prediction interval (tests/seedbounds.py), one-sided where the physics is (the sound speed)."""
 from __future__ import annotations
 
 import pytest
 
 from conftest import run_scene
+from seedbounds import bounds
 
 pytestmark = pytest.mark.liggghts
 
@@ -89,32 +91,37 @@ def regimes(tmp_path_factory):
 def test_the_bed_is_pressed_to_its_preload(regimes):
     s, _ = regimes[1.0]
     assert s["stability"]["stable"], s["stability"]["violations"]
-    # 6 seeds: 97.2 +- 4.0 kPa (the servo holds the block-averaged force; the bed still creeps)
-    assert 85e3 <= s["preload_stress_pa"] <= 109e3
+    # the servo holds the block-averaged force; the bed still creeps
+    lo, hi = bounds("regime", "preload_stress_pa")
+    assert lo <= s["preload_stress_pa"] <= hi
     assert s["phi0"] > s["phi0_before_preload"]
     assert s["preload_face_overlap_over_radius"] > 0.0            # the piston starts on the pressed face
 
 
 def test_below_the_critical_speed_the_leading_shock_loses_its_strength(regimes):
     _, r = regimes[1.0]
-    # continuum: the front runs at the sound speed of the bed ahead (6 seeds: 1.000 +- 0.005)
-    assert 0.984 <= r.mach_lead_continuum <= 1.016
-    # and decays as e^(-t~/2) (docs/theory.md 1.7; 6 seeds: 0.461 +- 0.014)
-    assert 0.418 <= r.decay_rate_continuum <= 0.504
-    # DEM: its front decays too (6 seeds: 0.48 +- 0.08 per unit t~) and runs below the sound speed
-    # (0.67 +- 0.06): no shock is left, its rise spreads as it goes
-    assert r.decay_rate_dem >= 0.25
-    assert 0.48 <= r.mach_lead_dem <= 0.86
+    # continuum: the front runs at the sound speed of the bed ahead, and decays as e^(-t~/2) (docs/theory.md 1.7)
+    lo, hi = bounds("regime", "mach_lead_continuum_u1")
+    assert lo <= r.mach_lead_continuum <= hi
+    lo, hi = bounds("regime", "decay_rate_continuum_u1")
+    assert lo <= r.decay_rate_continuum <= hi
+    # DEM: its front decays too and runs below the sound speed: no shock is left, its rise spreads as it goes
+    assert max(0.0, bounds("regime", "decay_rate_dem_u1")[0]) < r.decay_rate_dem
+    lo, hi = bounds("regime", "mach_lead_dem_u1")
+    assert lo <= r.mach_lead_dem <= min(hi, 1.0)
 
 
 def test_above_the_critical_speed_the_dem_keeps_a_finite_leading_shock(regimes):
     s, r = regimes[16.0]
     assert s["stability"]["stable"], s["stability"]["violations"]
-    # a supersonic front is a shock of finite strength (6 seeds: M_lead 1.77 +- 0.15; the continuum's
-    # 1.62 +- 0.11)
-    assert r.mach_lead_dem >= 1.32
-    assert r.mach_lead_continuum >= 1.29
-    # carrying megapascals over its last frames (6 seeds: 4.3 +- 1.1 MPa), where the slow run's
-    # decayed front carries 0.14 +- 0.03 MPa
-    assert r.amplitude_late_dem_pa >= 1.06e6
-    assert regimes[1.0][1].amplitude_late_dem_pa <= 0.22e6
+    # a supersonic front is a shock of finite strength, on both sides
+    assert r.mach_lead_dem >= max(1.0, bounds("regime", "mach_lead_dem_u16")[0])
+    assert r.mach_lead_continuum >= max(1.0, bounds("regime", "mach_lead_continuum_u16")[0])
+    # carrying megapascals over its last frames: more than the slow run's decayed front carries at any seed's
+    # bound (a tenth of a megapascal); the seeds' own interval reaches below zero (sd 26% of the mean), so it
+    # bounds the amplitude from above only
+    slow_hi = bounds("regime", "amplitude_late_dem_pa_u1")[1]
+    assert max(slow_hi, bounds("regime", "amplitude_late_dem_pa_u16")[0]) < r.amplitude_late_dem_pa
+    assert r.amplitude_late_dem_pa < bounds("regime", "amplitude_late_dem_pa_u16")[1]
+    lo, _ = bounds("regime", "amplitude_late_dem_pa_u1")
+    assert max(lo, 0.0) < regimes[1.0][1].amplitude_late_dem_pa <= slow_hi
