@@ -143,3 +143,8 @@ def test_the_cell_command_refuses_bad_input_before_anything_runs(tmp_path):
     proc = run_cli("cell", scene, "--rate", "50", "--out", tmp_path / "d", "--length-d", "2")
     assert proc.returncode == 2 and "--length-d 2: allowed 6 to 1000" in proc.stderr
     assert "Traceback" not in proc.stderr
+    proc = run_cli("cell", scene, "--rate", "50", "--out", tmp_path / "e", "--hold-s", "-1")
+    assert proc.returncode == 2 and "--hold-s -1: allowed 0 to 1 s" in proc.stderr
+    proc = run_cli("cell", scene, "--rate", "50", "--out", tmp_path / "f", "--max-strain", "0.5")
+    assert proc.returncode == 2 and "--max-strain 0.5: allowed 0.001 to 0.3" in proc.stderr
+    assert not (tmp_path / "e").exists() and not (tmp_path / "f").exists()
