@@ -1,5 +1,6 @@
 """A killed piston stage, resumed from its newest restart file, gives the profiles of an
-uninterrupted run within the run-to-run spread (measured here on a second packing seed)."""
+uninterrupted run within the run-to-run spread: the 99% prediction interval's half-width of the
+small scene's seeds (bench/seeds.json 'moving', six seeds other than the test's; tests/seedbounds.py)."""
 from __future__ import annotations
 
 import json
@@ -13,6 +14,7 @@ import pytest
 
 from conftest import ROOT, SMALL_SCENE, run_cli
 from runprocs import run_processes, wait_until
+from seedbounds import bounds
 from tubedem.io.logs import read_log
 
 pytestmark = pytest.mark.liggghts
@@ -45,14 +47,11 @@ def test_killed_run_resumes_from_its_restart_file(tmp_path, small_run):
     assert int(log.runs[0]["Step"][0]) == newest          # it went on from the restart step
     assert s["stable"] and s["stability"]["momentum_residual_max"] < 0.02
 
-    other = tmp_path / "seed2.toml"
-    other.write_text(SMALL_SCENE.replace("seed = 15485863", "seed = 32452843"))
-    proc2 = run_cli("run", other, "--out", tmp_path / "seed2")
-    assert proc2.returncode == 0, proc2.stderr[-1500:]
-    s2 = json.loads((tmp_path / "seed2" / "summary.json").read_text())
-    for key in ("friction_length_fit_m", "K", "piston_stress_fit_pa"):
-        spread = abs(s2[key] - reference[key])
-        assert abs(s[key] - reference[key]) <= max(spread, 0.1 * abs(reference[key])), key
+    # a restart re-evaluates the contacts, so the resumed run is another trajectory of the same bed: it must
+    # stay within the spread of the seeds (half the prediction interval's width), not bit for bit
+    for key in ("friction_length_fit_m", "K", "mu_mobilised"):
+        lo, hi = bounds("moving", key)
+        assert abs(s[key] - reference[key]) <= 0.5 * (hi - lo), key
 
 
 def test_resume_without_restart_files_is_refused(small_run, small_scene_file):
