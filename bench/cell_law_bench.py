@@ -34,7 +34,10 @@ from tubedem.io.atomic import write_json_atomic  # noqa: E402
 from tubedem.run.cell import CellSpec, is_cell_dir, read_cell, run_cell  # noqa: E402
 from tubedem.scene import load  # noqa: E402
 from tubedem.study.hugoniot import continuum_shock, hugoniot_error_parts  # noqa: E402
+from tubedem.study.law import on_grid  # noqa: E402
 from tubedem.study.rate_law import law_at_rate, measure_rate_law  # noqa: E402
+
+from law_rate_bench import mean_sd  # noqa: E402  (the same mean and seed sd, None-safe)
 
 SCENE = ROOT / "bench" / "scenes" / "hugoniot_long.toml"
 HUGONIOT = ROOT / "bench" / "hugoniot_long.json"
@@ -44,23 +47,14 @@ STRESSES_PA = (1e5, 1e6, 5e6, 1e7)
 CELL_FILES = {"packing", "inputs", "logs", "cell.csv", "cell.json", "scene.toml"}
 
 
-def mean_sd(v):
-    v = [x for x in v if x is not None and math.isfinite(x)]
-    if not v:
-        return None, None
-    return float(np.mean(v)), (float(np.std(v, ddof=1)) if len(v) > 1 else 0.0)
+def at_stress(load: dict, col: str, s_pa: float):
+    """``col`` of a loading branch at the axial stress ``s_pa`` (None outside the branch)."""
+    v = float(on_grid(load["sigma_zz_pa"], load[col], np.array([s_pa]))[0])
+    return v if math.isfinite(v) else None
 
 
 def phi_at_stress(load: dict, s_pa: float):
-    s, phi = np.maximum.accumulate(load["sigma_zz_pa"]), load["solid_fraction"]
-    keep = np.concatenate([[True], np.diff(s) > 0])
-    return float(np.interp(s_pa, s[keep], phi[keep])) if s[0] <= s_pa <= s[-1] else None
-
-
-def at_stress(load: dict, col: str, s_pa: float):
-    s = np.maximum.accumulate(load["sigma_zz_pa"])
-    keep = np.concatenate([[True], np.diff(s) > 0])
-    return float(np.interp(s_pa, s[keep], load[col][keep])) if s[0] <= s_pa <= s[-1] else None
+    return at_stress(load, "solid_fraction", s_pa)
 
 
 def cell(scene, rate, seed, phi0, out: Path, np_):
@@ -76,6 +70,12 @@ def cell(scene, rate, seed, phi0, out: Path, np_):
     run_cell(scene, CellSpec(rate, seed=seed, solid_fraction=phi0, processes=np_), d, echo=lambda s: print(s, file=sys.stderr),
              progress=False)
     return read_cell(d), True
+
+
+def portable(path: str) -> str:
+    """``path`` relative to the repository when it lies inside it, else its last two parts."""
+    p = Path(path).resolve()
+    return str(p.relative_to(ROOT)) if p.is_relative_to(ROOT) else str(Path(*p.parts[-2:]))
 
 
 def provenance(argv) -> dict:
@@ -112,6 +112,8 @@ def main(argv=None) -> int:
             wall += c["engine_wall_s"]
             started += new
     law = measure_rate_law(list(cells.values()))
+    for one in law["laws"]:          # the bench file names the cells as the repository sees them, no machine path
+        one["runs"] = [portable(r) for r in one["runs"]]
     per_seed = {s: measure_rate_law([cells[(r, s)] for r in sorted(args.rates)]) for s in seeds}
     result = {"provenance": provenance(argv), "scene": str(SCENE.relative_to(ROOT)), "solid_fraction_initial": phi0,
               "seeds": list(seeds), "rates_per_s": sorted(args.rates), "cells_run": started,

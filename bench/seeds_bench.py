@@ -164,15 +164,10 @@ def main() -> int:
     report["janssen_analysis_variations"] = {"runs": len(moves.get("K", [])),
                                              **{f"largest_move_over_half_width_{q}": stats(v) for q, v in moves.items()}}
     # held against moving, seed by seed (tests/test_run.py's hold test)
-    by_seed = {}
-    for name in ("moving", "held"):
-        for p in Sweep(plan(Path(args.out) / name / f"{name}.toml", {"friction.tube_wall": [0.3]}, args.seeds),
-                       Path(args.out) / name).points:
-            s = json.loads((Path(args.out) / name / "runs" / p.label / "summary.json").read_text())
-            by_seed.setdefault(p.seed, {})[name] = s
-    pairs = [v for v in by_seed.values() if len(v) == 2]
+    paired = paired_summaries(Path(args.out), ("moving", "held"), args.seeds)
+    pairs = list(paired.values())
     report["held_against_moving"] = {
-        "runs": len(pairs), "seeds": sorted(k for k, v in by_seed.items() if len(v) == 2),
+        "runs": len(pairs), "seeds": sorted(paired),
         "mu_mobilised_change_over_mu_w": stats([(v["held"]["mu_mobilised"] - v["moving"]["mu_mobilised"]) / v["held"]["mu_w"] for v in pairs]),
         "K_ratio_minus_1": stats([v["held"]["K"] / v["moving"]["K"] - 1 for v in pairs]),
         "friction_length_fit_ratio_minus_1": stats([v["held"]["friction_length_fit_m"] / v["moving"]["friction_length_fit_m"] - 1 for v in pairs])}
@@ -248,15 +243,20 @@ def unload_measure(run_dirs) -> dict:
     return {k: stats(v) for k, v in q.items()}
 
 
-def lammps_pairs(out: Path, seeds: int) -> dict:
-    """LAMMPS over LIGGGHTS - 1, seed by seed, on the same packing.data (tests/test_lammps_run.py)."""
-    by_seed = {}
-    for name in ("moving", "moving_lammps"):
+def paired_summaries(out: Path, names: tuple[str, str], seeds: int) -> dict[int, dict[str, dict]]:
+    """The summaries of two of the wall-friction scenes' sweeps, by seed, for the seeds both finished."""
+    by_seed: dict[int, dict[str, dict]] = {}
+    for name in names:
         for p in Sweep(plan(out / name / f"{name}.toml", {"friction.tube_wall": [0.3]}, seeds), out / name).points:
             f = out / name / "runs" / p.label / "summary.json"
             if f.is_file():
                 by_seed.setdefault(p.seed, {})[name] = json.loads(f.read_text())
-    pairs = {k: v for k, v in by_seed.items() if len(v) == 2}
+    return {k: v for k, v in by_seed.items() if len(v) == len(names)}
+
+
+def lammps_pairs(out: Path, seeds: int) -> dict:
+    """LAMMPS over LIGGGHTS - 1, seed by seed, on the same packing.data (tests/test_lammps_run.py)."""
+    pairs = paired_summaries(out, ("moving", "moving_lammps"), seeds)
     keys = ("piston_stress_final_pa", "mu_mobilised", "K", "friction_length_fit_m")
     return {"runs": len(pairs), "seeds": sorted(pairs),
             **{f"{k}_rel_diff": stats([v["moving_lammps"][k] / v["moving"][k] - 1 for v in pairs.values()]) for k in keys},

@@ -17,6 +17,7 @@ import pytest
 
 from conftest import ROOT, run_cli
 from tubedem.run.cell import read_cell
+from tubedem.study.law import on_grid
 
 pytestmark = pytest.mark.liggghts
 SEED = 7
@@ -50,10 +51,13 @@ def cells(tmp_path_factory):
     return out
 
 
+def at_stress(cell, col, s_pa):
+    """``col`` of the loading branch at axial stress ``s_pa`` (NaN outside it: the cell must reach it)."""
+    return float(on_grid(cell["load"]["sigma_zz_pa"], cell["load"][col], np.array([s_pa]))[0])
+
+
 def phi_at(cell, s_pa):
-    s = np.maximum.accumulate(cell["load"]["sigma_zz_pa"])
-    keep = np.concatenate([[True], np.diff(s) > 0])
-    return float(np.interp(s_pa, s[keep], cell["load"]["solid_fraction"][keep]))
+    return at_stress(cell, "solid_fraction", s_pa)
 
 
 def test_the_cell_strains_the_bed_uniaxially_as_its_box(cells):
@@ -72,9 +76,7 @@ def test_the_law_lies_within_the_bench_seeds(cells):
     for rate, c in cells.items():
         lo, hi = bound(per_seed(rate, "phi_at_5e6"))
         assert lo <= phi_at(c, 5e6) <= hi, rate
-        s = np.maximum.accumulate(c["load"]["sigma_zz_pa"])
-        keep = np.concatenate([[True], np.diff(s) > 0])
-        lateral = float(np.interp(1e7, s[keep], c["load"]["lateral_ratio"][keep]))
+        lateral = at_stress(c, "lateral_ratio", 1e7)
         lo, hi = bound(per_seed(rate, "lateral_ratio_at_1e7"))
         assert lo <= lateral <= hi, rate
         phi_top = float(c["load"]["solid_fraction"].max())

@@ -89,9 +89,7 @@ def _values(scene: Scene, spec: CellSpec, r: np.ndarray, length_m: float) -> tup
     hold_every = every * max(1, int(spec.hold_s / (dt * every * POINTS_PER_BRANCH)))
     hold = hold_every * int(math.ceil(spec.hold_s / (dt * hold_every))) if spec.hold_s > 0 else 0
     v = material_values(scene, "piston", dt, float(r.max()))
-    v.pop("gravity", None)
-    v.pop("rolling_friction", None)
-    v.pop("cohesion_energy_density", None)
+    v.pop("gravity", None)          # the cell has no gravity (rolling and cohesion are refused before)
     v |= {"data": "packing/cell.data", "grain_volume": float(np.sum(sphere_volume(r))),
           "strain_rate": spec.strain_rate_per_s, "max_stress": spec.max_stress_pa, "max_strain": spec.max_strain,
           "end_fraction": spec.end_stress_fraction, "thermo_every": every, "avg_every": max(1, every // 10),
@@ -138,7 +136,7 @@ def run_cell(scene: Scene, spec: CellSpec, out_dir: str | Path, *, echo=print, p
     write_data(out / "packing" / "cell.data", bed.ids, bed.types, p[:, 0], p[:, 1], p[:, 2], r,
                scene.material.density_kg_m3, [(-w, w), (-w, w), (0.0, period)], v=v,
                title=f"tubedem cell of scene {scene.scene.name!r}, periodic along z")
-    (out / "scene.toml").write_text(scene.text if getattr(scene, "text", "") else "")
+    (out / "scene.toml").write_text(scene.text)
     values, total = _values(scene, spec, r, period)
     echo(f"[cell] {n} grains, period {period * 1e3:.3g} mm, phi0 {phi0:g}; strain rate "
          f"{spec.strain_rate_per_s:g} 1/s to {spec.max_stress_pa:g} Pa on {spec.processes} process(es)")

@@ -24,7 +24,7 @@ from tubedem.errors import UserInputError
 from tubedem.geometry import piston_face_of_run
 from tubedem.io.atomic import write_json_atomic
 
-__all__ = ["run_points", "measure_law", "law_of_points", "write_law", "hill_kapila", "jammed_exponential",
+__all__ = ["run_points", "measure_law", "law_of_points", "on_grid", "write_law", "hill_kapila", "jammed_exponential",
            "stress_strain_exponent"]
 
 
@@ -79,8 +79,8 @@ def _first_loaded(p) -> float:
     return float(xm[xm > 0][0]) if np.any(xm > 0) else math.inf
 
 
-def _on_grid(x, y, grid):
-    """y(x) on ``grid`` along a loading branch: x made monotone by its running maximum."""
+def on_grid(x, y, grid):
+    """y(x) on ``grid`` along a loading branch: x made monotone by its running maximum; NaN outside it."""
     xm = np.maximum.accumulate(x)
     keep = np.concatenate([[True], np.diff(xm) > 0])
     return np.interp(grid, xm[keep], y[keep], left=np.nan, right=np.nan)
@@ -102,8 +102,8 @@ def law_of_points(pts: list[dict], rho: float, points: int = 40) -> dict:
     if not p_top > p_low:
         raise UserInputError("compaction law: the runs share no loaded pressure range; allowed: runs of one scene")
     grid = np.geomspace(p_low, p_top, points)
-    phi = np.array([_on_grid(q["p_pa"], q["phi"], grid) for q in pts])
-    sig = np.array([_on_grid(q["p_pa"], q["sigma_zz_pa"], grid) for q in pts])
+    phi = np.array([on_grid(q["p_pa"], q["phi"], grid) for q in pts])
+    sig = np.array([on_grid(q["p_pa"], q["sigma_zz_pa"], grid) for q in pts])
     phi_mean, sig_mean = phi.mean(axis=0), sig.mean(axis=0)
     phi_spread = phi.std(axis=0, ddof=1) if len(pts) > 1 else np.zeros_like(phi_mean)
     phi0 = float(np.mean([q["phi"][0] if "phi0" not in q else q["phi0"] for q in pts]))
@@ -130,7 +130,7 @@ def law_of_points(pts: list[dict], rho: float, points: int = 40) -> dict:
                                "residual_rms": rms(jammed_exponential, ex_phi0, ex_max, ex_pc)},
     }
     if all("lateral_ratio" in q for q in pts):
-        lat = np.array([_on_grid(q["p_pa"], q["lateral_ratio"], grid) for q in pts])
+        lat = np.array([on_grid(q["p_pa"], q["lateral_ratio"], grid) for q in pts])
         law["lateral_ratio"] = lat.mean(axis=0).tolist()
         law["lateral_ratio_spread"] = (lat.std(axis=0, ddof=1) if len(pts) > 1 else 0 * grid).tolist()
     if all("unloading" in q for q in pts):
@@ -171,7 +171,7 @@ def unloading_branch(backs: list[dict], phi0s: list[float], rho: float, points: 
                                    if np.all(np.isfinite(slopes)) and np.median(slopes) > 0 else None)}
     if p_top > p_low > 0:
         grid = np.geomspace(p_low, p_top, points)
-        phi = np.array([_on_grid(b["p_pa"][::-1], b["phi"][::-1], grid) for b in backs])
+        phi = np.array([on_grid(b["p_pa"][::-1], b["phi"][::-1], grid) for b in backs])
         out.update({"pressure_pa": grid.tolist(), "solid_fraction": phi.mean(axis=0).tolist(),
                     "solid_fraction_spread": (phi.std(axis=0, ddof=1) if len(backs) > 1 else 0 * grid).tolist()})
     return out
