@@ -44,10 +44,10 @@ class Bed:
     """A Hugoniot bed: its base scene, length, the Us estimate that sizes the strokes, and its outputs."""
 
     def __init__(self, name, scene, length_m, us_estimate, about, report, figure_suffix="", speeds=SPEEDS_M_S,
-                 seeds=3, law="hugoniot_law.toml"):
+                 seeds=3, law="hugoniot_law.toml", law_seeds=3):
         self.name, self.scene, self.length_m, self.us_estimate = name, ROOT / "bench" / "scenes" / scene, length_m, us_estimate
         self.about, self.report, self.suffix, self.speeds = about, report, figure_suffix, speeds
-        self.seeds, self.law = seeds, ROOT / "bench" / "scenes" / law
+        self.seeds, self.law, self.law_seeds = seeds, ROOT / "bench" / "scenes" / law, law_seeds
 
     def stroke_m(self, u: float) -> float:
         """The piston travel while the front crosses 0.8 of the bed at the estimated Us."""
@@ -72,18 +72,19 @@ BEDS = {
                  "about 10,000 glass beads (E = 63 GPa, d = 1 mm), relaxation-packed to phi0 = 0.45 in a 10 mm tube "
                  "150 mm long, frictionless: well below jamming", "HUGONIOT_LOOSE.md", "_loose",
                  speeds=(5.0, 7.5, 10.0, 15.0, 20.0, 30.0)),      # its slow front makes 2.5 m/s cost 40% of the sweep
-    # the sonic vacuum: the short bed's estimate; four speeds, its relaxation near jamming takes minutes a bed
+    # the sonic vacuum: the short bed's estimate; four speeds, its relaxation near jamming takes minutes a bed;
+    # 6 seeds and 4 law seeds, as the relaxation cannot pack seed 15486863 at 0.585 (one line in the report)
     "jammed": Bed("jammed", "hugoniot_jammed.toml", 0.100, lambda u: 677.0 * (u / 20.0) ** 0.2,
                   "about 8,800 glass beads (E = 63 GPa, d = 1 mm), relaxation-packed to phi0 = 0.585 in a 10 mm tube "
                   "100 mm long, frictionless: above the 0.565 where the slow runs first carry load, jammed",
-                  "HUGONIOT_JAMMED.md", "_jammed", speeds=(0.25, 1.0, 2.5, 10.0), seeds=3,
-                  law="hugoniot_jammed_law.toml"),     # its own law for alpha; at 20 m/s the grains overlap 5.1-7.1% of r
+                  "HUGONIOT_JAMMED.md", "_jammed", speeds=(0.25, 1.0, 2.5, 10.0), seeds=6,
+                  law="hugoniot_jammed_law.toml", law_seeds=4),     # its own law for alpha; at 20 m/s the grains overlap 5.1-7.1% of r
 }
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seeds", type=int, default=None, help="packing seeds a speed (default: the bed's, 3; 5 jammed)")
+    ap.add_argument("--seeds", type=int, default=None, help="packing seeds a speed (default: the bed's, 3; 6 jammed)")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--out", default=None, help="the sweep's directory (default results/hugoniot<suffix of the bed>)")
     ap.add_argument("--time-jobs", action="store_true", help="also run the 20 m/s point at 1 and 2 jobs, timed")
@@ -101,7 +102,7 @@ def main() -> int:
     # the bed's own compaction law from slow runs of the same beads (bench/scenes/hugoniot_law.toml; the jammed bed's own)
     law_name = bed.law.stem
     law_dir = ROOT / "results" / law_name if args.out is None else out.parent / law_name
-    law_runs = Sweep(plan(bed.law, {"piston.speed_m_s": [0.5]}, min(args.seeds, 3)), law_dir).run(jobs=args.jobs)
+    law_runs = Sweep(plan(bed.law, {"piston.speed_m_s": [0.5]}, min(args.seeds, bed.law_seeds)), law_dir).run(jobs=args.jobs)
     finished = [tubedem.open_run(law_dir / "runs" / p.label) for p in law_runs if p.status in ("done", "skipped")]
     if not finished:
         raise SystemExit(f"hugoniot_bench: no law run finished stable ({[p.status for p in law_runs]}); see {law_dir}")
