@@ -8,7 +8,7 @@ SUDO    := $(shell if [ "$$(id -u)" != 0 ] && command -v sudo >/dev/null; then e
 SCENE   ?= inputs/scenes/default.toml
 OUT     ?= results/default
 
-.PHONY: setup liggghts venv demo test test-fast bench clean
+.PHONY: setup liggghts venv demo test test-fast bench docs clean
 
 setup: liggghts venv
 
@@ -40,6 +40,10 @@ test-fast: venv
 
 bench: setup
 	$(BIN)/python bench/run_all.py
+
+# the documentation site (MkDocs) in build/site; any warning, such as a broken link, is an error
+docs: venv
+	$(BIN)/python docs/build_site.py --strict
 
 clean:
 	rm -rf results .pytest_cache

@@ -17,12 +17,9 @@ import argparse
 import json
 import math
 import os
-import platform
 import shutil
-import subprocess
 import sys
 import time
-from datetime import datetime, timezone
 from pathlib import Path
 
 import numpy as np
@@ -37,7 +34,7 @@ from tubedem.study.hugoniot import continuum_shock, hugoniot_error_parts  # noqa
 from tubedem.study.law import on_grid  # noqa: E402
 from tubedem.study.rate_law import law_at_rate, measure_rate_law  # noqa: E402
 
-from law_rate_bench import mean_sd  # noqa: E402  (the same mean and seed sd, None-safe)
+from harness import mean_sd, portable, provenance as _provenance  # noqa: E402
 
 SCENE = ROOT / "bench" / "scenes" / "hugoniot_long.toml"
 HUGONIOT = ROOT / "bench" / "hugoniot_long.json"
@@ -72,23 +69,6 @@ def cell(scene, rate, seed, phi0, out: Path, np_):
     return read_cell(d), True
 
 
-def portable(path: str) -> str:
-    """``path`` relative to the repository when it lies inside it, else its last two parts."""
-    p = Path(path).resolve()
-    return str(p.relative_to(ROOT)) if p.is_relative_to(ROOT) else str(Path(*p.parts[-2:]))
-
-
-def provenance(argv) -> dict:
-    try:
-        commit = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True,
-                                text=True, timeout=10).stdout.strip()
-    except OSError:
-        commit = None
-    return {"commit": commit, "date": datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
-            "machine": platform.machine(), "cores": os.cpu_count(),
-            "command": " ".join(["bench/cell_law_bench.py", *argv])}
-
-
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=5, help=f"packing seeds per rate, at most {len(SEEDS)}")
@@ -115,7 +95,7 @@ def main(argv=None) -> int:
     for one in law["laws"]:          # the bench file names the cells as the repository sees them, no machine path
         one["runs"] = [portable(r) for r in one["runs"]]
     per_seed = {s: measure_rate_law([cells[(r, s)] for r in sorted(args.rates)]) for s in seeds}
-    result = {"provenance": provenance(argv), "scene": str(SCENE.relative_to(ROOT)), "solid_fraction_initial": phi0,
+    result = {"provenance": _provenance(__file__, argv), "scene": str(SCENE.relative_to(ROOT)), "solid_fraction_initial": phi0,
               "seeds": list(seeds), "rates_per_s": sorted(args.rates), "cells_run": started,
               "engine_wall_s_total": wall, "bench_wall_s": time.perf_counter() - t0,
               "table": law_table(cells, seeds, sorted(args.rates)), "sensitivity": sensitivity(cells, seeds, sorted(args.rates)),

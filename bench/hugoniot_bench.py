@@ -182,7 +182,7 @@ def structure_rows(summaries: list[dict]) -> list[str]:
 
 def write_report(bed, h, wall, seeds, failed, timing, structure=(), law_phi0=float("nan")) -> None:
     lf, pf = h["us_up_fit"], h["us_up_power_fit"]
-    lines = [f"# A measured Hugoniot: glass beads at phi0 = 0.55, the {bed.name} bed", "",
+    lines = [f"# A measured Hugoniot of glass beads: the {bed.name} bed", "",
              f"Measured by `bench/hugoniot_bench.py --bed {bed.name}` ({sum(p['runs'] for p in h['points'])} runs, {seeds} seeds a "
              f"speed; the runs took {wall / 60:.1f} min of wall time on this machine, their stages' sum) around "
              f"`bench/scenes/{bed.scene.name}`: {bed.about}. Us: the front at half the plateau pressure "

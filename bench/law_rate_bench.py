@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 import time
 from pathlib import Path
@@ -37,6 +36,7 @@ from tubedem.study.hugoniot import continuum_shock  # noqa: E402
 from tubedem.study.law import measure_law  # noqa: E402
 from tubedem.study.sweep import Sweep, plan  # noqa: E402
 from tubedem.io.atomic import write_json_atomic  # noqa: E402
+from harness import mean_sd  # noqa: E402  (the mean and seed sd, None-safe)
 
 BEDS = {  # name: (scene, bed length m, piston speeds m/s)
     "short": (ROOT / "bench" / "scenes" / "law_rate.toml", 0.020, (5.0, 1.5, 0.5, 0.15)),
@@ -44,13 +44,6 @@ BEDS = {  # name: (scene, bed length m, piston speeds m/s)
     "long": (ROOT / "bench" / "scenes" / "law_rate_long.toml", 0.100, (1.5, 0.5)),
 }
 PRESSURES_PA = (1e5, 1e6, 5e6)
-
-
-def mean_sd(v):
-    v = [x for x in v if x is not None and math.isfinite(x)]
-    if not v:
-        return None, None
-    return float(np.mean(v)), (float(np.std(v, ddof=1)) if len(v) > 1 else 0.0)
 
 
 def phi_at(law: dict, p_pa: float):

@@ -58,7 +58,7 @@ def bed_statistics(run: Path) -> dict:
             "solid_fraction_first_diameter_at_wall": statistics.fmean(near_wall),
             "axial_solid_fraction_std": p["axial"]["std_smoothed"],
             "rdf_first_peak_g": p["radial_distribution"]["first_peak_g"],
-            "max_overlap_over_radius": p["max_overlap_over_radius"],
+            "max_overlap_over_radius": p.get("packing_max_overlap_over_radius", p.get("max_overlap_over_radius")),
             "pour_steps": steps,
             "pour_wall_s": loop_s}
 

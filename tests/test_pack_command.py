@@ -70,5 +70,5 @@ def test_deposition_then_liggghts_perturbation(tmp_path):
     assert proc.returncode == 0, proc.stderr[-1500:]
     stats = json.loads((out / "packing" / "packing.json").read_text())
     assert abs(stats["phi0"] - 0.45) < 0.005 and stats["perturb_time_s"] > 0
-    assert stats["max_overlap_over_radius"] < 0.01
+    assert stats["packing_max_overlap_over_radius"] < 0.01
     assert "Loop time of" in (out / "logs" / "log.perturb").read_text()

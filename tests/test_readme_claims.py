@@ -1,10 +1,11 @@
-"""The figures the README quotes, recomputed from the bench files they come from.
+"""The figures the README and the documentation pages quote, recomputed from the bench files they come from.
 
-Each claim is the README's text with its numbers formatted here from a bench/*.json that a script in
-bench/ wrote; the test fails when a bench is run again and the README still quotes the old figure,
-or when the README states a figure its bench does not hold. The claims are the dynamic verdicts
-(bench/CELL_LAW.md, SHOCK_CELL.md) and the engines' pairing (SEEDS.md); more are added as the
-README's sections move next to their benches.
+Each claim is the text of README.md or a docs/*.md page with its numbers formatted here from a
+bench/*.json that a script in bench/ wrote; the test fails when a bench is run again and the text
+still quotes the old figure, or when the text states a figure its bench does not hold. The claims
+are the README's own (the demo, its seeds, the long Hugoniot's momentum balance, the cell law, the
+planted defects), the dynamic verdicts (bench/CELL_LAW.md, SHOCK_CELL.md) and the engines' pairing
+(SEEDS.md) on the Benchmarks page.
 """
 import json
 
@@ -13,7 +14,9 @@ import pytest
 from conftest import ROOT
 
 README = (ROOT / "README.md").read_text()
+DOCS = README + "".join(p.read_text() for p in sorted((ROOT / "docs").glob("*.md")))
 README_FLAT = " ".join(README.split())          # claims may wrap across lines
+DOCS_FLAT = " ".join(DOCS.split())
 
 
 def bench(name: str) -> dict:
@@ -71,7 +74,44 @@ def engines_claims():
             f"{pm('mu_mobilised')} in mu_mob, {pm('K')} in K and {pm('friction_length_fit_m')} in l_fit"]
 
 
-@pytest.mark.parametrize("claim", cell_law_claims() + shock_cell_claims() + engines_claims())
+def readme_claims():
+    """The README's own figures: the demo's run and seeds, the long bed's momentum balance, the cell
+    law's verdict and the planted defects."""
+    d = bench("demo.json")["digest"]
+    seeds = bench("seeds.json")["demo"]
+    h = bench("hugoniot_long.json")["points"]
+    mom = [p["momentum_balance_rel_residual"] for p in h]
+    spread = [p["momentum_balance_rel_residual_spread"] for p in h]
+    assert all(abs(m) < s for m, s in zip(mom, spread)), "the README says each speed is inside its spread"
+    sh = bench("cell_law.json")
+    slow = [r["dem_shock_speed_m_s"] / r["continuum_at_rate"][f"{sh['rates_per_s'][0]:g}"][0] - 1 for r in sh["shocks"]]
+    m = bench("mutants.json")
+    mm = lambda k: 1e3 * d[k]       # noqa: E731
+    return [
+        f"K = {d['K']:.3f} (95%: {d['K_ci95'][0]:.3f}-{d['K_ci95'][1]:.3f})",
+        f"the wall mobilises mu_mob = {d['mu_mobilised']:.3f} of the {0.3:g} it could",
+        f"the fitted decay length is {mm('friction_length_fit_m'):.1f} mm (95%: {1e3 * d['friction_length_fit_ci95_m'][0]:.1f}-"
+        f"{1e3 * d['friction_length_fit_ci95_m'][1]:.1f} mm), {d['friction_length_rel_error']:+.1%} against delta/(mu_w K) = "
+        f"{mm('friction_length_theory_m'):.1f} mm",
+        f"the error is {seeds['friction_length_rel_error']['mean']:+.1%} ± {seeds['friction_length_rel_error']['sd']:.1%}, "
+        f"K {seeds['K']['mean']:.3f} ± {seeds['K']['sd']:.3f} and mu_mob {seeds['mu_mobilised']['mean']:.3f} ± "
+        f"{seeds['mu_mobilised']['sd']:.3f}",
+        f"closes within {pct(min(mom))} to {pct(max(mom))} at every speed, each inside its seed spread "
+        f"({min(spread):.1%}-{max(spread):.1%})",
+        f"the continuum Us is within {pct(min(slow))} to {pct(max(slow))} of the DEM's at every speed",
+        f"{m['caught']} of {m['planted']} planted defects are caught by the tests named for them, and the unchanged "
+        f"control by {'none' if m['controls_caught'] == 0 else m['controls_caught']}",
+        shock_cell_claims()[1],
+    ]
+
+
+@pytest.mark.parametrize("claim", readme_claims())
 def test_the_readme_quotes_its_bench(claim):
     claim = " ".join(claim.replace("+-", "-").split())
     assert claim in README_FLAT, f"README does not say, as its bench does: {claim!r}"
+
+
+@pytest.mark.parametrize("claim", cell_law_claims() + shock_cell_claims() + engines_claims())
+def test_the_docs_quote_their_bench(claim):
+    claim = " ".join(claim.replace("+-", "-").split())
+    assert claim in DOCS_FLAT, f"neither README nor docs/ says, as its bench does: {claim!r}"

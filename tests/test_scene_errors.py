@@ -76,9 +76,10 @@ def test_defaults_filled_and_units_in_schema():
     assert "| `tube.section` | str | - | 'circle' | one of 'circle', 'rectangle' |" in table
 
 
-def test_readme_lists_every_scene_key():
+def test_the_scene_keys_page_lists_every_scene_key():
     from conftest import ROOT
-    assert scene_mod.schema_markdown() in (ROOT / "README.md").read_text()
+    assert scene_mod.schema_markdown() in (ROOT / "docs" / "scene.md").read_text(), \
+        "docs/scene.md is stale: regenerate its table from `tubedem schema`"
 
 
 def test_np_sets_the_processes_and_the_run_directory_records_them(tmp_path):

@@ -1,4 +1,4 @@
-"""The ``tubedem`` command line: run, pack, report, explain, render, schema, theory, study, sweep, law, hugoniot, compare, export.
+"""The ``tubedem`` command line: run, pack, report, explain, render, schema, theory, study, sweep, cell, law, hugoniot, compare, export.
 
 Every subcommand raises the exception of its outcome (``tubedem.errors``) and :func:`main` reports it
 through the one error path of ``tubedem.cli.common``: one line on stderr and the exit status of

@@ -107,7 +107,7 @@ def _bed_stats(ctx: RunContext, shrunk: Bed, final: Bed, mfp: float, perturb_tim
         "mean_free_path_m": mfp,
         "perturb_time_s": perturb_time_s,
         "max_overlap_after_shrink_over_radius": max_overlap_over_radius(shrunk.x, shrunk.y, shrunk.z, shrunk.radii_m),
-        "max_overlap_over_radius": ov,
+        "packing_max_overlap_over_radius": ov,
         "max_wall_overlap_over_radius": max(0.0, wall_ov),
     }
     ctx.echo(f"[packing] {final.n} grains, phi0 = {stats['phi0']:.4f}, "
@@ -193,7 +193,7 @@ def preload(ctx: RunContext, bed: BedResult) -> BedResult:
     ov = max_overlap_over_radius(pressed_bed.x, pressed_bed.y, pressed_bed.z, pressed_bed.radii_m)
     stats = bed.stats | {"phi0": phi, "bed_length_m": face, "phi0_before_preload": bed.stats["phi0"],
                          "bed_length_before_preload_m": bed.lid_z_m, "preload_stress_pa": force / s.section.area_m2,
-                         "preload_stroke_m": bed.lid_z_m - face, "max_overlap_over_radius": ov,
+                         "preload_stroke_m": bed.lid_z_m - face, "packing_max_overlap_over_radius": ov,
                          "preload_rms_speed_m_s": float(np.sqrt(np.mean(f["vx"] ** 2 + f["vy"] ** 2 + f["vz"] ** 2))),
                          # the top grains' overlap with the face: > 0 where the piston stage's piston starts
                          "preload_face_overlap_over_radius": float(np.max((pressed_bed.z + pressed_bed.radii_m - face)
@@ -206,5 +206,5 @@ def preload(ctx: RunContext, bed: BedResult) -> BedResult:
 
 def _write_preload_json(packing, stats: dict) -> None:
     keys = ("phi0_before_preload", "bed_length_before_preload_m", "preload_stress_pa", "preload_stroke_m", "phi0",
-            "bed_length_m", "max_overlap_over_radius", "preload_rms_speed_m_s", "preload_face_overlap_over_radius")
+            "bed_length_m", "packing_max_overlap_over_radius", "preload_rms_speed_m_s", "preload_face_overlap_over_radius")
     write_json_atomic(packing / "preload.json", {k: stats[k] for k in keys}, indent=1)

@@ -240,7 +240,10 @@ class RunDir:
         except Exception as exc:         # whatever a damaged data file makes the reader raise
             raise RunDirError(f"{data}: not the bed of a run ({exc.__class__.__name__}); "
                               f"allowed: a fresh run without --resume") from None
-        return replace(bed, radius_m=radius), wall, steps
+        stats = dict(bed.stats)
+        if "max_overlap_over_radius" in stats:      # a run from before the key was named for the packing
+            stats["packing_max_overlap_over_radius"] = stats.pop("max_overlap_over_radius")
+        return replace(bed, radius_m=radius, stats=stats), wall, steps
 
     def restart_point(self, scene: Scene) -> Restart:
         """The newest restart file of the piston stage of ``scene``; RunDirError when there is none to

@@ -61,7 +61,7 @@ SUMMARY: tuple[SummaryField, ...] = (
     _f("perturb_time_s", "s", "simulated time of the perturbation stage", _P),
     _f("max_overlap_after_shrink_over_radius", "-", "largest grain-grain overlap over the smaller radius right "
        "after the shrink", _P),
-    _f("max_overlap_over_radius", "-", "largest grain-grain overlap over the smaller radius of the bed the piston "
+    _f("packing_max_overlap_over_radius", "-", "largest grain-grain overlap over the smaller radius of the bed the piston "
        "stage starts from (the stroke's own is stability.max_overlap_over_radius)", _P),
     _f("max_wall_overlap_over_radius", "-", "largest grain-wall overlap over the radius of that bed", _P),
     _f("phi0_before_preload", "-", "solid fraction before the preload stage", _P, "[preload]"),

@@ -1,0 +1,52 @@
+"""What every bench shares: its provenance, the seed statistics and paths that travel.
+
+``provenance(script, argv)`` is the header every bench .json carries and its .md quotes (commit, date,
+machine, cores, command); ``mean_sd`` is the mean and seed standard deviation of the finite values
+(None when there are none); ``portable`` names a path relative to the repository, never by this
+machine's absolute path.
+
+Usage (from a bench script in bench/): ``from harness import ROOT, mean_sd, portable, provenance``
+"""
+from __future__ import annotations
+
+import math
+import os
+import platform
+import subprocess
+from datetime import datetime, timezone
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def provenance(script: str, argv=()) -> dict:
+    """Commit, UTC date, machine, cores and the command line of a bench's measurement."""
+    try:
+        commit = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True,
+                                text=True, timeout=10).stdout.strip() or None
+    except (OSError, subprocess.SubprocessError):
+        commit = None
+    return {"commit": commit, "date": datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
+            "machine": platform.machine(), "cores": os.cpu_count(),
+            "command": " ".join([f"bench/{Path(script).name}", *argv])}
+
+
+def provenance_line(p: dict) -> str:
+    """The provenance as one sentence for a bench .md."""
+    return f"Commit {p['commit']}, {p['date']}, {p['machine']} with {p['cores']} cores: `{p['command']}`."
+
+
+def mean_sd(v):
+    """(mean, sample sd) of the finite values of ``v``; sd 0 for one value; (None, None) for none."""
+    v = [float(x) for x in v if x is not None and math.isfinite(x)]
+    if not v:
+        return None, None
+    return float(np.mean(v)), (float(np.std(v, ddof=1)) if len(v) > 1 else 0.0)
+
+
+def portable(path) -> str:
+    """``path`` relative to the repository when it lies inside it, else its last two parts."""
+    p = Path(path).resolve()
+    return str(p.relative_to(ROOT)) if p.is_relative_to(ROOT) else str(Path(*p.parts[-2:]))
