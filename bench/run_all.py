@@ -8,7 +8,7 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 BENCHES = [(name, []) for name in (
-    "effects_bench.py", "packing_bench.py", "accuracy_bench.py", "instruments_bench.py", "mobilisation_bench.py",
+    "demo_bench.py", "effects_bench.py", "packing_bench.py", "accuracy_bench.py", "instruments_bench.py", "mobilisation_bench.py",
     "friction_bench.py", "seeds_bench.py", "hugoniot_bench.py", "law_rate_bench.py", "cell_law_bench.py",
     "shock_cell_bench.py", "scale_bench.py",
     "overhead_bench.py", "pour_bench.py", "regime_bench.py", "stress_bench.py")] + [("engines_bench.py", ["--physics", "--throughput"])]

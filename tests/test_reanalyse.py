@@ -31,6 +31,15 @@ def test_reanalysis_repeats_the_measurements(small_run, tmp_path):
     assert _comparable(again) == _comparable(summary)
     assert (copy / "profiles.csv").read_bytes() == before
     assert (copy / "instruments.csv").read_text() == (out / "instruments.csv").read_text()
+    # the thermo interval comes from the run's state, not back from its rendered script
+    import re
+    state = json.loads((copy / "packing" / "state.json").read_text())
+    script = (copy / "inputs" / "in.piston").read_text()
+    assert state["facts"]["thermo_every"] == int(re.search(r"^variable\s+thermo_every\s+index\s+(\d+)", script, re.M).group(1))
+    (copy / "inputs" / "in.piston").write_text(script.replace("thermo_every", "thermo_interval"))
+    proc = run_cli("report", copy, "--reanalyse")
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert _comparable(json.loads((copy / "summary.json").read_text())) == _comparable(summary)
 
 
 def test_reanalysis_refuses_what_is_not_a_finished_run(tmp_path):

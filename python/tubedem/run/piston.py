@@ -33,6 +33,7 @@ def piston(ctx: RunContext, bed: BedResult, start: Restart | None = None) -> Pis
     step = 0 if start is None else start.step
     stl = f"inputs/{name}.stl"
     values, steps, _ = piston_values(s, float(bed.radius_m.min()), float(bed.radius_m.max()), step, stl)
+    ctx.dir.record(thermo_every=int(values["thermo_every"]))
     write_frame_columns(s, out / "dumps")
     if "vtk" in on:
         (out / "vtk").mkdir(exist_ok=True)

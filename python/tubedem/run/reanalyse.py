@@ -2,8 +2,8 @@
 
 An analysis that changed (a new measurement, a corrected one) can be brought to runs made before it:
 ``reanalyse(run_dir)`` reads the run's scene (inputs/scene.toml), its bed and stage times
-(packing/state.json), the piston log (logs/log.piston) and the thermo interval of its piston script
-(inputs/in.piston), and runs :class:`~tubedem.run.measure.Measurements` on its dumps, which rewrites
+and the facts the run recorded, as its thermo interval (packing/state.json; a run from before the
+state kept it: its piston script, inputs/in.piston), the piston log (logs/log.piston), and runs :class:`~tubedem.run.measure.Measurements` on its dumps, which rewrites
 profiles.csv, summary.json, the plots and report.md (the dumps, logs and packing stay as they are).
 A run with a step-halving replay is refused: the replay's verdict lives only in the summary it made.
 """
@@ -51,10 +51,13 @@ def reanalyse(run_dir: str | Path) -> dict:
         log_text = (path / "logs" / "log.piston").read_text(encoding="utf-8", errors="replace")
     except OSError as exc:
         raise UserInputError(f"run directory {path}: {exc.filename} cannot be read ({exc.strerror})") from None
-    every = _THERMO_RE.search(script)
-    if every is None:
-        raise UserInputError(f"{path / 'inputs' / 'in.piston'}: no thermo_every variable (not a tubedem piston script)")
+    every = RunDir(path).facts().get("thermo_every")
+    if every is None:                       # a run from before state.json kept it: its rendered script has it
+        found = _THERMO_RE.search(script)
+        if found is None:
+            raise UserInputError(f"{path / 'inputs' / 'in.piston'}: no thermo_every variable (not a tubedem piston script)")
+        every = found.group(1)
     log = read_log(path / "logs" / "log.piston").without_empty_runs()
-    piston = PistonResult(log, int(steps.get("piston", 0)), int(every.group(1)), None, *piston_events(log_text))
+    piston = PistonResult(log, int(steps.get("piston", 0)), int(every), None, *piston_events(log_text))
     wall = {**wall, **{k: v for k, v in (old.get("stage_wall_time_s") or {}).items() if k not in wall}}
     return Measurements(scene, path, bed, piston, wall, steps).analyse()

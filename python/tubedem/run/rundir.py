@@ -224,6 +224,19 @@ class RunDir:
         state = {"bed": {k: v for k, v in asdict(bed).items() if k != "radius_m"}, "wall": wall, "steps": steps}
         write_json_atomic(self.state_file, state, indent=1)
 
+    def record(self, **facts) -> None:
+        """Facts the run computed (the piston stage's thermo_every, ...) into state.json, beside the bed."""
+        state = json.loads(self.state_file.read_text())
+        state["facts"] = {**(state.get("facts") or {}), **facts}
+        write_json_atomic(self.state_file, state, indent=1)
+
+    def facts(self) -> dict:
+        """What :meth:`record` kept; empty for a run from before it, or without a state file."""
+        try:
+            return dict(json.loads(self.state_file.read_text()).get("facts") or {})
+        except (OSError, ValueError, AttributeError):
+            return {}
+
     def load_state(self) -> tuple[BedResult, dict, dict]:
         """The bed (its radii from packing/packing.data) and the wall times and steps of the stages so
         far; a state that cannot be read is a :class:`RunDirError` naming the file."""
