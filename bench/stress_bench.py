@@ -35,7 +35,7 @@ sys.path.insert(0, str(ROOT / "python"))
 import tubedem  # noqa: E402
 from tubedem.analysis.slices import SliceAverager  # noqa: E402
 from tubedem.analysis.waves import WaveTracker  # noqa: E402
-from tubedem.geometry import piston_face_of_run  # noqa: E402
+from tubedem.geometry import PistonMotion  # noqa: E402
 from tubedem.io.dumps import Frame, frame_files, iter_dumps  # noqa: E402
 from tubedem.io.atomic import write_json_atomic  # noqa: E402
 
@@ -105,7 +105,7 @@ def main() -> int:
         slice_err = max(slice_err, float(np.nanmax(np.abs(new[key] - old[key]))) / sc)
     # the full stress the engine's default keywords give, slice by slice: the new one plus the mean flow's flux
     full_zz = new.sigma_zz_pa + new.mean_flow_flux_pa
-    z_p = piston_face_of_run(new.timesteps, s)
+    z_p = PistonMotion.of_run(s).face_z_m(new.timesteps)
     lid = float(edges[-1])
     d = s["particle_diameter_m"]
     exclude = 2.0 * max(float(np.diff(edges)[0]), d)

@@ -75,16 +75,18 @@ def test_bad_rectangle():
 
 
 def test_the_piston_face_goes_in_holds_and_backs_out():
-    from tubedem.geometry import piston_face_of_run, piston_face_z_m
+    from tubedem.geometry import PistonMotion
 
     lid, u, dt = 0.02, 0.5, 1e-6
     steps = np.array([0, 1000, 2000, 3000, 5000])
     # in for 2000 steps (1 mm), held to 3000, then out: at 5000 it is back 1 mm (2000 steps out)
-    z = piston_face_z_m(steps, lid, u, dt, held_from_step=2000, reversed_from_step=3000)
+    held = PistonMotion(lid, u, dt, held_from_step=2000, reversed_from_step=3000)
+    z = held.face_z_m(steps)
     np.testing.assert_allclose(z, [0.02, 0.0195, 0.019, 0.019, 0.02])
+    assert held.stroke_end_step == 2000 and not held.backing(3000) and held.backing(3001)
     # no hold: it turns at once
-    z = piston_face_z_m(steps, lid, u, dt, reversed_from_step=2000)
+    z = PistonMotion(lid, u, dt, reversed_from_step=2000).face_z_m(steps)
     np.testing.assert_allclose(z, [0.02, 0.0195, 0.019, 0.0195, 0.0205])
     s = {"bed_length_m": lid, "piston_speed_m_s": u, "timestep_s": dt, "piston_held_from_step": None,
          "piston_reversed_from_step": 2000}
-    np.testing.assert_allclose(piston_face_of_run(steps, s), z)
+    np.testing.assert_allclose(PistonMotion.of_run(s).face_z_m(steps), z)

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from tubedem.io.dumps import Frame
-from tubedem.geometry import CircularSection
+from tubedem.geometry import CircularSection, PistonMotion
 from tubedem.io.logs import read_log
 from tubedem.analysis.contact_step import contact_step_numbers, frame_contacts
 from tubedem.analysis.stability import (HERTZ_ENERGY, GrainMaterial, Limits, StabilitySetup, assess, contact_overlaps,
@@ -60,9 +60,9 @@ def test_wall_piston_and_plate_overlaps():
     assert np.all(r_eff == R)
 
 
-def _assess(frames, rows, dissipative=True, **kw):
+def _assess(frames, rows, dissipative=True, piston=PistonMotion(0.02, 0.0, 1e-6), **kw):
     return assess(frames, read_log(log_text(rows)),
-                  StabilitySetup(section=SECTION, lid_z_m=0.02, piston_speed_m_s=0.0, dt_s=1e-6, thermo_every=10,
+                  StabilitySetup(section=SECTION, piston=piston, thermo_every=10,
                                  material=GrainMaterial(E, NU, RHO), dissipative=dissipative, **kw))
 
 
@@ -197,6 +197,6 @@ def test_an_unloading_bed_may_give_back_what_its_tangential_springs_hold():
     for gain, unloading, flagged in ((0.6 * allowance, False, True), (0.6 * allowance, True, False),
                                      (1.5 * allowance, True, True)):
         frames, rows = budget(gain)
-        kw = {"friction_max": 0.5, "piston_reversed_from_step": 15 if unloading else None}
+        kw = {"friction_max": 0.5, "piston": PistonMotion(0.02, 0.0, 1e-6, reversed_from_step=15 if unloading else None)}
         inst = _assess(frames, rows, dissipative=True, **kw)
         assert ("energy" in inst.violations) is flagged, (gain / allowance, unloading)

@@ -218,9 +218,9 @@ class RunResult:
     def piston_z_m(self) -> np.ndarray:
         """The piston face at each frame of profiles.csv, m (still from ``piston_held_from_step`` on,
         backing out from ``piston_reversed_from_step`` on)."""
-        from tubedem.geometry import piston_face_of_run
+        from tubedem.geometry import PistonMotion
 
-        return piston_face_of_run(self.profiles.step, self.summary)
+        return PistonMotion.of_run(self.summary).face_z_m(self.profiles.step)
 
     @property
     def slice_edges_m(self) -> np.ndarray:

@@ -5,7 +5,7 @@ Hill & Kapila, section 3 (D/4 for a circle, w_x w_y / (2 (w_x + w_y)) for a rect
 docs/theory.md); the DEM side needs the wall geometry to place grains, to find their overlaps with
 the walls and to resolve wall forces into normal and shear parts. Two sections share one
 interface: ``CircularSection`` (a cylinder wall) and ``RectangularSection`` (four plane walls),
-both centred on the z axis; :func:`piston_face_z_m` places the piston face along it. Lengths in m,
+both centred on the z axis; :class:`PistonMotion` moves the piston face along it. Lengths in m,
 areas in m^2.
 """
 from __future__ import annotations
@@ -198,21 +198,42 @@ class RectangularSection:
 Section = CircularSection | RectangularSection
 
 
-def piston_face_z_m(steps, lid_z_m: float, speed_m_s: float, dt_s: float, held_from_step: int | None = None,
-                    reversed_from_step: int | None = None):
-    """The piston face at the given steps of the piston stage, m: from ``lid_z_m`` toward the end plate
-    (z = 0) at ``speed_m_s``, standing still from ``held_from_step`` on when the piston was held, and
-    backing out at the same speed from ``reversed_from_step`` on when it was unloaded."""
-    steps = np.asarray(steps, float)
-    stop = held_from_step if held_from_step is not None else reversed_from_step
-    travel = steps if stop is None else np.minimum(steps, float(stop))
-    if reversed_from_step is not None:
-        travel = travel - np.maximum(steps - float(reversed_from_step), 0.0)
-    return lid_z_m - speed_m_s * travel * dt_s
+@dataclass(frozen=True)
+class PistonMotion:
+    """The piston's path through one piston stage, one value instead of five.
 
+    The face starts at ``start_z_m`` (the top of the bed, m) and moves toward the end plate (z = 0) at
+    ``speed_m_s`` with steps of ``dt_s``; it stands still from ``held_from_step`` on when the piston
+    was held (piston.hold_frames), and backs out at the same speed from ``reversed_from_step`` on when
+    it was unloaded (piston.unload); None where it was not.
+    """
 
-def piston_face_of_run(steps, summary: dict):
-    """:func:`piston_face_z_m` at the given steps of a run, from its summary.json, m."""
-    return piston_face_z_m(steps, float(summary["bed_length_m"]), float(summary["piston_speed_m_s"]),
-                           float(summary["timestep_s"]), summary.get("piston_held_from_step"),
-                           summary.get("piston_reversed_from_step"))
+    start_z_m: float
+    speed_m_s: float
+    dt_s: float
+    held_from_step: int | None = None
+    reversed_from_step: int | None = None
+
+    @classmethod
+    def of_run(cls, summary: dict) -> "PistonMotion":
+        """The motion of a finished run, from its summary.json."""
+        return cls(float(summary["bed_length_m"]), float(summary["piston_speed_m_s"]), float(summary["timestep_s"]),
+                   summary.get("piston_held_from_step"), summary.get("piston_reversed_from_step"))
+
+    @property
+    def stroke_end_step(self) -> int | None:
+        """The last step of the stroke into the bed (None: the piston never stopped)."""
+        return self.held_from_step if self.held_from_step is not None else self.reversed_from_step
+
+    def backing(self, step: float) -> bool:
+        """Whether the piston backs out of the bed at ``step``."""
+        return self.reversed_from_step is not None and step > self.reversed_from_step
+
+    def face_z_m(self, steps):
+        """The piston face at the given steps of the stage, m."""
+        steps = np.asarray(steps, float)
+        stop = self.stroke_end_step
+        travel = steps if stop is None else np.minimum(steps, float(stop))
+        if self.reversed_from_step is not None:
+            travel = travel - np.maximum(steps - float(self.reversed_from_step), 0.0)
+        return self.start_z_m - self.speed_m_s * travel * self.dt_s

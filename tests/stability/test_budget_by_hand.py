@@ -12,7 +12,7 @@ import pytest
 from conftest import SMALL_SCENE
 from tubedem.io.dumps import iter_dumps
 from tubedem.engines.liggghts import Liggghts, Stage
-from tubedem.geometry import CircularSection
+from tubedem.geometry import CircularSection, PistonMotion
 from tubedem.io.datafile import write_data
 from tubedem.engines.render import render_stage
 from tubedem.scene import from_dict
@@ -50,7 +50,7 @@ def squeeze(tmp_path, z_centres):
         Stage("piston", "in.piston", {}, script_text=render_stage(sc, "piston", values)))
     material = GrainMaterial(sc["material.youngs_modulus_pa"], sc["material.poisson_ratio"], sc["material.density_kg_m3"])
     inst = assess(iter_dumps(str(tmp_path / "dumps" / "dump.*.txt")), log,
-                  StabilitySetup(section=sec, lid_z_m=top, piston_speed_m_s=0.01, dt_s=values["dt"],
+                  StabilitySetup(section=sec, piston=PistonMotion(top, 0.01, values["dt"]),
                                  thermo_every=values["thermo_every"], material=material, dissipative=False))
     travel = 0.01 * steps * values["dt"]
     return inst, sc, travel

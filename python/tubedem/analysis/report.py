@@ -18,7 +18,7 @@ import numpy as np
 
 from tubedem.analysis.grain_stress import DEFINITIONS
 from tubedem.errors import UserInputError
-from tubedem.geometry import piston_face_of_run
+from tubedem.geometry import PistonMotion
 from tubedem.io.atomic import as_number
 
 # the summary entries the report reads
@@ -77,7 +77,7 @@ def make_plots(run_dir: str | Path, summary: dict | None = None) -> list[Path]:
     nf, ns = len(steps), len(z)
     val = p[col].reshape(nf, ns)
     t = p["time_s"].reshape(nf, ns)[:, 0]
-    zp = piston_face_of_run(steps, summary)
+    zp = PistonMotion.of_run(summary).face_z_m(steps)
     l_th = summary.get("friction_length_theory_m")
     out = []
 
@@ -269,7 +269,7 @@ def _bed_picture(run_dir: Path, summary: dict) -> list[Path]:
         frame = read_dump(files[-1])[-1]
     except (DumpError, OSError):
         return []
-    face = piston_face_of_run(frame.timestep, summary)
+    face = PistonMotion.of_run(summary).face_z_m(frame.timestep)
     return [plot_bed_cut(frame, run_dir / "bed_cut.png", piston_z_m=float(face), density_kg_m3=summary.get("density_kg_m3"),
                          title=f"{summary['scene']}: the bed cut through its axis, last frame (step {frame.timestep})")]
 

@@ -41,7 +41,7 @@ import numpy as np
 
 from tubedem.analysis.base import FrameAnalysis, Results
 from tubedem.analysis.contact_step import contact_step_numbers, frame_contacts
-from tubedem.geometry import Section, piston_face_z_m
+from tubedem.geometry import PistonMotion, Section
 from tubedem.io.atomic import write_text_atomic
 from tubedem.io.dumps import Frame
 from tubedem.io.logs import Log
@@ -105,26 +105,21 @@ class GrainMaterial:
 class StabilitySetup:
     """The piston stage as the instruments see it, besides its frames and its log.
 
-    The piston face starts at ``lid_z_m`` and moves toward -z at ``piston_speed_m_s`` (until
-    ``piston_held_from_step``, when the piston was held, and back from ``piston_reversed_from_step``,
-    when it was unloaded); the log
-    prints a thermo line (with block averages over ``thermo_every`` steps of ``dt_s``) at every
+    The piston face follows ``piston`` (:class:`~tubedem.geometry.PistonMotion`: from the top of the
+    bed toward -z, held or backing out where it was); the log
+    prints a thermo line (with block averages over ``thermo_every`` steps of ``piston.dt_s``) at every
     dumped frame. ``dissipative``: some effect that dissipates energy is on. ``n_initial``: the
     grain count every frame must have (default: that of the first frame).
     """
 
     section: Section
-    lid_z_m: float
-    piston_speed_m_s: float
-    dt_s: float
+    piston: PistonMotion
     thermo_every: int
     material: GrainMaterial
     gravity_m_s2: float = 0.0
     dissipative: bool = True
     limits: Limits = Limits()
     n_initial: int | None = None
-    piston_held_from_step: int | None = None    # the piston stands still from this step on
-    piston_reversed_from_step: int | None = None    # the piston backs out from this step on
     friction_max: float = 0.0       # the largest friction coefficient of any contact (tangential springs)
 
 
@@ -210,7 +205,7 @@ class InstrumentAnalysis(FrameAnalysis):
 
     def _prepare(self):
         st, log = self.setup, self.log
-        every, dt = st.thermo_every, st.dt_s
+        every, dt = st.thermo_every, st.piston.dt_s
         self._work = _cumulative(log, "W_blk", every, dt)
         piston_impulse = _cumulative(log, "Fp_blk", every, dt)
         self._impulse = {k: -a for k, a in piston_impulse.items()}
@@ -237,9 +232,8 @@ class InstrumentAnalysis(FrameAnalysis):
             return
         st, rows = self.setup, self.results.rows
         t0 = time.perf_counter()
-        t = step * st.dt_s
-        zp = float(piston_face_z_m(step, st.lid_z_m, st.piston_speed_m_s, st.dt_s, st.piston_held_from_step,
-                                     st.piston_reversed_from_step))
+        t = step * st.piston.dt_s
+        zp = float(st.piston.face_z_m(step))
         x, y, z, r = frame["x"], frame["y"], frame["z"], frame["radius"]
         nonfinite = int(sum(int((~np.isfinite(a)).sum()) for a in frame.columns.values()))
         with np.errstate(invalid="ignore"):
@@ -247,7 +241,7 @@ class InstrumentAnalysis(FrameAnalysis):
         contacts = frame_contacts(frame, st.section, zp)
         delta, r_eff, r_min = contacts.delta_m, contacts.r_eff_m, contacts.r_min_m
         t1 = time.perf_counter()
-        steps = contact_step_numbers(contacts, self._e_star, st.material.density_kg_m3, st.dt_s)
+        steps = contact_step_numbers(contacts, self._e_star, st.material.density_kg_m3, st.piston.dt_s)
         contact_step = float(steps.max()) if len(steps) else 0.0
         self.results.cost_s["contact_step"] += time.perf_counter() - t1
         ov = delta / r_min if len(delta) else np.zeros(1)
@@ -273,7 +267,7 @@ class InstrumentAnalysis(FrameAnalysis):
         rows.append(row)
         if dissipated >= self._d_max:
             self._d_max, self._u_at_d_max = dissipated, u_el
-        backing = st.piston_reversed_from_step is not None and step > st.piston_reversed_from_step
+        backing = st.piston.backing(step)
         allowed = tangential_share(st.friction_max, st.material.poisson_ratio) * self._u_at_d_max if backing else 0.0
         self._drops.append(max(self._d_max - dissipated - allowed, 0.0))
         self.results.cost_s["frame_instruments"] += time.perf_counter() - t0

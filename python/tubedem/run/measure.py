@@ -89,7 +89,7 @@ class Measurements:
         run_analyses(frames, *(a for a in (slicer, instruments) if a is not None), prefetch=small)
         res = slicer.results
         write_profiles_csv(res, self.out / "profiles.csv", time_per_step_s=self.bed.dt_s, columns=profile_columns(on))
-        z_p = self.piston.face_z_m(res.timesteps, lid, s.piston.speed_m_s, self.bed.dt_s)
+        z_p = self.piston.motion(lid, s.piston.speed_m_s, self.bed.dt_s).face_z_m(res.timesteps)
         extra = {}
         if output.friction_length_fit and not self.piston.engine_error:
             extra.update(self._fit(res, z_p))
@@ -202,15 +202,14 @@ class Measurements:
         s = self.scene
         m, num = s.material, s.numerics
         return StabilitySetup(
-            section=self.section, lid_z_m=self.bed.lid_z_m, piston_speed_m_s=s.piston.speed_m_s,
-            dt_s=self.bed.dt_s, thermo_every=self.piston.thermo_every,
+            section=self.section, piston=self.piston.motion(self.bed.lid_z_m, s.piston.speed_m_s, self.bed.dt_s),
+            thermo_every=self.piston.thermo_every,
             material=GrainMaterial(m.youngs_modulus_pa, m.poisson_ratio, m.density_kg_m3),
             gravity_m_s2=s.pour.gravity_m_s2 if "gravity" in on else 0.0,
             dissipative=any(k in on for k in DISSIPATIVE_EFFECTS),
             limits=Limits(num.max_energy_residual, num.max_momentum_residual, num.max_overlap_over_radius,
                           num.max_contact_step),
-            n_initial=self.bed.n_particles, piston_held_from_step=self.piston.held_from_step,
-            piston_reversed_from_step=self.piston.reversed_from_step,
+            n_initial=self.bed.n_particles,
             friction_max=max(s.friction.particle, s.friction.tube_wall, s.friction.end_plate, s.friction.piston))
 
     def _stability(self, inst: Instruments, setup: StabilitySetup) -> dict:

@@ -120,7 +120,7 @@ def replay_window(scene: Scene, run_dir: str | Path, bed: BedResult, piston: Pis
     values.update(dt=step_factor * bed.dt_s, steps=steps, dump_every=start + steps, out_dir=name)
     (out / name / "dumps").mkdir(parents=True, exist_ok=True)
     write_frame_columns(rs, out / name / "dumps")
-    write_piston(out / stl, float(piston.face_z_m(start, bed.lid_z_m, s.piston.speed_m_s, bed.dt_s)),
+    write_piston(out / stl, float(piston.motion(bed.lid_z_m, s.piston.speed_m_s, bed.dt_s).face_z_m(start)),
                  s.section.half_extent_m)
     script = render_stage(rs, "piston", values, str(end_restart(out, piston).relative_to(out)))
     t0 = time.perf_counter()
@@ -150,7 +150,7 @@ def step_halving_replay(scene: Scene, run_dir: str | Path, bed: BedResult, pisto
         replay.engine_error = failed[0]
     else:
         t0 = time.perf_counter()
-        face = float(piston.face_z_m(full.end_step, bed.lid_z_m, s.piston.speed_m_s, bed.dt_s))  # at the window's end
+        face = float(piston.motion(bed.lid_z_m, s.piston.speed_m_s, bed.dt_s).face_z_m(full.end_step))  # at the window's end
         edges = np.linspace(0.0, face, max(1, int(round(face / s.slice_width_m))) + 1)
         replay.comparison = compare_replay(full.result.log, half.result.log, full.start_step, full.end_step,
                                            half.end_step, read_dump(full.frame_file)[-1],

@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from tubedem.geometry import piston_face_z_m
+from tubedem.geometry import PistonMotion
 from tubedem.io.logs import Log
 
 
@@ -45,6 +45,6 @@ class PistonResult:
         """The last step of the stroke into the bed (None: the piston never stopped)."""
         return self.held_from_step if self.held_from_step is not None else self.reversed_from_step
 
-    def face_z_m(self, steps, lid_z_m: float, speed_m_s: float, dt_s: float) -> np.ndarray:
-        """The piston face at the given steps, m (:func:`tubedem.geometry.piston_face_z_m`)."""
-        return piston_face_z_m(steps, lid_z_m, speed_m_s, dt_s, self.held_from_step, self.reversed_from_step)
+    def motion(self, start_z_m: float, speed_m_s: float, dt_s: float) -> PistonMotion:
+        """The piston's path through this stage, from the bed's top at ``start_z_m`` (m)."""
+        return PistonMotion(start_z_m, speed_m_s, dt_s, self.held_from_step, self.reversed_from_step)

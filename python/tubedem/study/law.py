@@ -21,7 +21,7 @@ import numpy as np
 from scipy.optimize import curve_fit
 
 from tubedem.errors import UserInputError
-from tubedem.geometry import piston_face_of_run
+from tubedem.geometry import PistonMotion
 from tubedem.io.atomic import write_json_atomic
 
 __all__ = ["run_points", "measure_law", "law_of_points", "on_grid", "write_law", "hill_kapila", "jammed_exponential",
@@ -48,7 +48,8 @@ def run_points(run, exclude_d: float = 2.0) -> dict[str, np.ndarray]:
             raise UserInputError(f"run directory {run.path}: profiles.csv has no {col} column "
                                  f"(allowed: a run with output.stress_profiles = true)")
     d = s["particle_diameter_m"]
-    z_p = piston_face_of_run(prof.step, s)
+    piston = PistonMotion.of_run(s)
+    z_p = piston.face_z_m(prof.step)
     z = prof.z_m
     rows = []
     for k in range(len(prof.step)):
@@ -57,7 +58,7 @@ def run_points(run, exclude_d: float = 2.0) -> dict[str, np.ndarray]:
             continue
         rows.append((prof.step[k], np.nanmean(prof.pressure_pa[k][inner]), np.nanmean(prof.solid_fraction[k][inner]),
                      np.nanmean(prof.sigma_zz_pa[k][inner])))
-    reversed_from = s.get("piston_reversed_from_step")
+    reversed_from = piston.reversed_from_step
     a = np.array(rows).reshape(-1, 4)
     load = a if reversed_from is None else a[a[:, 0] <= reversed_from]
     if len(load) < 4:

@@ -22,7 +22,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from tubedem.errors import UserInputError
-from tubedem.geometry import piston_face_of_run
+from tubedem.geometry import PistonMotion
 from tubedem.theory.compaction import Scaling, TabulatedLaw
 
 __all__ = ["Calibration", "added_stress", "calibrate", "leading_front", "predict", "loaded_ratios"]
@@ -187,7 +187,7 @@ def predict(summary: dict, profiles, cal: Calibration, law: TabulatedLaw, *, n_c
     step = np.asarray(profiles.step)
     t_dem = step * float(summary["timestep_s"])
     z = np.asarray(profiles.z_m, float)
-    zp = piston_face_of_run(step, summary)
+    zp = PistonMotion.of_run(summary).face_z_m(step)
     # a preloaded bed: the stress the piston stage added (the continuum measures its pressures from the preload)
     sig_dem = (added_stress(profiles.sigma_zz_pa, step) if summary.get("preload_stress_pa")
                else np.asarray(profiles.sigma_zz_pa, float))

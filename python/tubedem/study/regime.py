@@ -23,7 +23,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from tubedem.errors import UserInputError
-from tubedem.geometry import piston_face_of_run
+from tubedem.geometry import PistonMotion
 from tubedem.study.predict import FRONT_WINDOW_D, leading_front
 
 __all__ = ["RunRegime", "run_regime", "critical_mach", "summarise", "wall_heating", "FLOOR_OF_PRELOAD"]
@@ -110,7 +110,7 @@ def wall_heating(pred: dict, profiles, summary: dict, effusivity_si: float) -> d
     step = np.asarray(profiles.step)
     t = step * float(summary["timestep_s"])
     z = np.asarray(profiles.z_m, float)
-    zp = piston_face_of_run(step, summary)
+    zp = PistonMotion.of_run(summary).face_z_m(step)
     q_dem = np.nan_to_num(np.asarray(profiles.wall_heat_flux_w_m2, float)) \
         if "wall_heat_flux_w_m2" in profiles.columns else None
     q_con = np.zeros((t.size, z.size))
@@ -158,7 +158,7 @@ def run_regime(pred: dict, profiles, summary: dict, effusivity_si: float = 8050.
     # the last frame used: its solid fraction between the piston and its front
     t_prof = np.asarray(profiles.step) * float(summary["timestep_s"])
     k = int(np.argmin(np.abs(t_prof - h["time_s"][-1])))
-    s = float(piston_face_of_run(np.asarray(profiles.step)[k:k + 1], summary)[0]) - np.asarray(profiles.z_m, float)
+    s = float(PistonMotion.of_run(summary).face_z_m(np.asarray(profiles.step)[k:k + 1])[0]) - np.asarray(profiles.z_m, float)
     front = h["x_dem_m"][-1] - cal["piston_speed_m_s"] * h["time_s"][-1]
     behind = (s > 0.5 * window) & (s <= front) if math.isfinite(front) else np.zeros(s.size, bool)
     phi = np.asarray(profiles.solid_fraction, float)[k]
