@@ -28,7 +28,8 @@ sys.path.insert(0, str(ROOT / "python"))
 
 from tubedem.scene import load
 from tubedem.errors import SceneError
-from tubedem.study import KNOBS, StudyInputError, recommendation_text, run_accuracy_study, toml_text  # noqa: E402
+from tubedem.scenetext import toml_text  # noqa: E402
+from tubedem.study.accuracy import KNOBS, StudyInputError, recommendation_text, run_accuracy_study  # noqa: E402
 
 SCENES = {"default": {},
           # glass at its real modulus: softening only; at 20 m/s a step of 0.35 Rayleigh times is under

@@ -45,7 +45,7 @@ from tubedem.run.piston import piston  # noqa: E402
 from tubedem.run.probe import replay_window, step_halving_replay  # noqa: E402
 from tubedem.run.rundir import RunDir  # noqa: E402
 from tubedem.scene import from_dict  # noqa: E402
-from tubedem.study import toml_text  # noqa: E402
+from tubedem.scenetext import toml_text  # noqa: E402
 from tubedem.io.atomic import write_json_atomic  # noqa: E402
 
 GLASS_SOFT = {"density_kg_m3": 2500.0, "youngs_modulus_pa": 6.3e9, "poisson_ratio": 0.22, "restitution": 0.5}

@@ -14,7 +14,7 @@ PKG = Path(__file__).resolve().parents[1] / "python" / "tubedem"
 LAYERS = [
     {"tubedem", "tubedem.errors", "tubedem.geometry", "tubedem.slabs", "tubedem.timestep", "tubedem.io"},
     {"tubedem.theory", "tubedem.packing"},
-    {"tubedem.scene"},
+    {"tubedem.scene", "tubedem.scenetext"},
     {"tubedem.engines", "tubedem.analysis"},
     {"tubedem.run"},
     {"tubedem.study"},

@@ -11,7 +11,7 @@ import pytest
 
 from conftest import run_cli
 from tubedem.io.atomic import as_number, json_text, jsonable, write_json_atomic
-from tubedem.study.runner import run_metrics
+from tubedem.study.accuracy.runner import run_metrics
 
 
 def strict(text: str):
@@ -129,8 +129,8 @@ def test_json_is_written_only_through_the_strict_writer():
     from pathlib import Path
 
     root = Path(__file__).resolve().parents[1]
-    allowed = {"python/tubedem/io/atomic.py": 1, "python/tubedem/study/identity.py": 1,
-               "python/tubedem/study/points.py": 1}
+    allowed = {"python/tubedem/io/atomic.py": 1, "python/tubedem/study/accuracy/identity.py": 1,
+               "python/tubedem/scenetext.py": 1}
     found = {}
     for path in [*(root / "python" / "tubedem").rglob("*.py"), *(root / "bench").glob("*.py"),
                  *(root / "postproc").glob("*.py")]:

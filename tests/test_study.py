@@ -9,10 +9,10 @@ import tomllib
 import pytest
 
 from conftest import SMALL_SCENE
-from tubedem import study
+from tubedem.study import accuracy as study
 from tubedem.cli import main
 from tubedem.scene import from_dict
-from tubedem.study import (KNOBS, Point, RunRecord, StudyInputError, aggregate, build_points, error_stats,
+from tubedem.study.accuracy import (KNOBS, Point, RunRecord, StudyInputError, aggregate, build_points, error_stats,
                            pareto_front, recommend, toml_text)
 
 NAN = float("nan")

@@ -9,8 +9,8 @@ import pytest
 
 from conftest import SMALL_SCENE
 from tubedem.scene import from_dict
-from tubedem.study import Point, RunRecord, aggregate, markdown_table
-from tubedem.study.runner import run_metrics
+from tubedem.study.accuracy import Point, RunRecord, aggregate, markdown_table
+from tubedem.study.accuracy.runner import run_metrics
 
 
 def summary(contact_step=0.3, replay=None, energy=0.0):

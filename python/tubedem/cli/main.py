@@ -40,7 +40,7 @@ def _with_processes(scene, n: int | None, engine: str | None = None):
     import tomllib
 
     from tubedem.scene import from_dict
-    from tubedem.study.points import toml_text
+    from tubedem.scenetext import toml_text
 
     if n is not None and not 1 <= n <= 256:
         raise UserInputError(f"--np {n}: allowed: 1 to 256 MPI processes")

@@ -12,7 +12,7 @@ from tubedem.cli.common import one_line_subparsers
 from tubedem.engines.liggghts import liggghts_executable
 from tubedem.errors import EngineMissing
 from tubedem.scene import load
-from tubedem.study import (KNOBS, StudyInputError, parse_values, plan_study, recommendation_text,
+from tubedem.study.accuracy import (KNOBS, StudyInputError, parse_values, plan_study, recommendation_text,
                            run_accuracy_study, unknown_knob)
 
 DESCRIPTION = "The accuracy-cost study (``tubedem study accuracy``): what each numerical knob buys and costs."

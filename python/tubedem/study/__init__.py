@@ -1,26 +1,12 @@
-"""The accuracy-cost study (``tubedem study accuracy``): each numerical knob swept on its own around
-a base scene, every run timed and scored against theory and against the most refined run, and the
-cheapest setting for each accuracy level recommended. The modules, each building on the ones before:
-``knobs`` (what a knob sets, its values), ``points`` (the validated scenes of a sweep), ``identity``
-(which runs are the same run), ``runner`` (running, resuming, the metrics of one run), ``aggregate``
-(the errors and their seed statistics), ``recommend`` (Pareto front, recommendation), ``output``
-and ``plots`` (the files written), ``accuracy`` (the study itself); the command line is
-``tubedem.cli.study``.
-"""
-from tubedem.study.accuracy import plan_study, run_accuracy_study
-from tubedem.study.aggregate import ERRORS, NOT_FITTED, NOT_TRACKED, aggregate, error_stats, measured_errors
-from tubedem.study.identity import identity_key, scene_identity, scene_key
-from tubedem.study.knobs import KNOBS, Knob, StudyInputError, parse_values, unknown_knob
-from tubedem.study.output import markdown_table, write_csv, write_markdown, write_runs_csv
-from tubedem.study.plots import plot_frontier
-from tubedem.study.points import Point, build_points, toml_text
-from tubedem.study.recommend import (ACCURACY_LEVELS, combined_settings, mark_pareto, pareto_front, recommend,
-                                     recommendation_text, seed_averaging)
-from tubedem.study.runner import RunRecord, Runner, run_metrics
+"""Studies over many runs: the accuracy-cost study, and the experiments built on sweeps of runs.
 
-__all__ = ["ACCURACY_LEVELS", "ERRORS", "KNOBS", "Knob", "NOT_FITTED", "NOT_TRACKED", "Point", "RunRecord", "Runner",
-           "StudyInputError", "aggregate", "build_points", "combined_settings", "error_stats", "identity_key",
-           "mark_pareto", "markdown_table", "measured_errors", "pareto_front", "parse_values", "plan_study",
-           "plot_frontier", "recommend", "recommendation_text", "run_accuracy_study", "run_metrics",
-           "scene_identity", "scene_key", "seed_averaging", "toml_text", "unknown_knob", "write_csv",
-           "write_markdown", "write_runs_csv"]
+``accuracy/`` is the accuracy-cost study (``tubedem study accuracy``): each numerical knob swept on
+its own, every run timed and scored, the cheapest setting per accuracy level recommended. Beside it
+the experiments, each a module: ``sweep`` (any scene keys over values and seeds, on an executor:
+``tubedem sweep``), ``law`` (the DEM compaction law from slow runs: ``tubedem law``), ``rate_law``
+(the law against strain rate from uniaxial-strain cells), ``hugoniot`` (Us-up, the jump conditions,
+the continuum shock and the budget of the gap: ``tubedem hugoniot``), ``compare`` (two runs or sweeps
+against each other), ``predict`` (a run against the continuum calibrated on it: ``tubedem theory
+predict``) and ``regime`` (the leading shock's regime under wall friction, Hill & Kapila section 4.3).
+The scene-text helpers they share are in :mod:`tubedem.scenetext`.
+"""

@@ -32,8 +32,7 @@ from tubedem.analysis.friction_error import seed_interval
 from tubedem.errors import SceneError, UserInputError
 from tubedem.io.atomic import write_text_atomic
 from tubedem.scene import SCHEMA, from_dict
-from tubedem.study.knobs import SEED_STEP, set_key
-from tubedem.study.points import toml_text
+from tubedem.scenetext import SEED_STEP, set_key, toml_text
 
 KEYS = {k.path: k for k in SCHEMA}
 STATUSES = ("done", "unstable", "failed", "skipped")

@@ -8,7 +8,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from tubedem.study.aggregate import ERRORS, measured_errors, seed_spread
+from tubedem.study.accuracy.aggregate import ERRORS, measured_errors, seed_spread
 
 
 def plot_frontier(rows: list[dict], path: Path) -> None:

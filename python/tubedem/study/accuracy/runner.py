@@ -1,6 +1,6 @@
 """Running the scenes of an accuracy-cost study and what one run costs and measures. The
 :class:`Runner` runs each distinct scene once per repeat into ``out/runs/<key>-r<repeat>`` (the key
-from :mod:`tubedem.study.identity`), reuses the runs an interrupted study finished, records the CPU
+from :mod:`tubedem.study.accuracy.identity`), reuses the runs an interrupted study finished, records the CPU
 time its LIGGGHTS processes used, and turns a failed run into a result of the study rather than its
 end; :func:`run_metrics` reads the cost (wall time, particle-steps per second, CPU-seconds per
 thousand particles per millimetre of piston travel, the instruments' share of the piston stage), the
@@ -18,8 +18,8 @@ from pathlib import Path
 
 from tubedem.io.atomic import as_number, write_json_atomic
 from tubedem.run.pipeline import Run
-from tubedem.study.formats import signed_pct
-from tubedem.study.identity import identity_key, scene_key
+from tubedem.study.accuracy.formats import signed_pct
+from tubedem.study.accuracy.identity import identity_key, scene_key
 
 
 def run_metrics(summary: dict, liggghts_cpu_s: float | None = None) -> dict:

@@ -13,19 +13,13 @@ from dataclasses import dataclass
 from typing import Callable
 
 from tubedem.errors import UserInputError
+from tubedem.scenetext import SEED_STEP, set_key
 
-SEED_STEP = 1000            # seeds of a point: base, base + 1000, ... (next_prime keeps them distinct)
 LIGGGHTS_MODULUS_FLOOR_PA = 5e6
 
 
 class StudyInputError(UserInputError):
     """Bad input for one option; the message is one line naming the option and what is allowed."""
-
-
-def set_key(d: dict, path: str, value) -> None:
-    """Write ``value`` at the dotted scene key ``path`` (``"section.name"``) of a TOML dictionary."""
-    section, name = path.split(".")
-    d.setdefault(section, {})[name] = value
 
 
 @dataclass(frozen=True)

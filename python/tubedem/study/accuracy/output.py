@@ -11,11 +11,11 @@ import math
 from pathlib import Path
 
 from tubedem.io.atomic import write_json_atomic
-from tubedem.study.aggregate import AGAINST_FINEST, ERRORS, NOT_FITTED, NOT_TRACKED, READINGS, measured_errors
-from tubedem.study.formats import number, pct, value_text
-from tubedem.study.knobs import KNOBS
-from tubedem.study.recommend import recommendation_text
-from tubedem.study.runner import RunRecord, run_metrics
+from tubedem.study.accuracy.aggregate import AGAINST_FINEST, ERRORS, NOT_FITTED, NOT_TRACKED, READINGS, measured_errors
+from tubedem.study.accuracy.formats import number, pct, value_text
+from tubedem.study.accuracy.knobs import KNOBS
+from tubedem.study.accuracy.recommend import recommendation_text
+from tubedem.study.accuracy.runner import RunRecord, run_metrics
 
 CSV_COLUMNS = ["knob", "value", "setting", "base_value", "most_refined", "seeds", "runs", "runs_failed", "stable",
                "n_particles", "processes", "steps_piston", "piston_travel_mm", "piston_stress_final_mpa", "wall_total_median_s",
@@ -48,7 +48,7 @@ def write_runs_csv(runs: list[tuple[str, float, RunRecord]], path: Path) -> None
 
 
 def write_recommendation(rec: dict, meta: dict, path: Path) -> None:
-    """recommendation.json: the scene, the command and :func:`tubedem.study.recommend.recommend`."""
+    """recommendation.json: the scene, the command and :func:`tubedem.study.accuracy.recommend.recommend`."""
     write_json_atomic(path, {"scene": meta["scene"], "scene_file": meta["scene_file"], "command": meta["command"], **rec},
                       indent=2, default=lambda x: None)
 

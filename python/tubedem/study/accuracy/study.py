@@ -15,14 +15,14 @@ import tomllib
 from pathlib import Path
 
 from tubedem.scene import load
-from tubedem.study.aggregate import aggregate
-from tubedem.study.formats import value_text
-from tubedem.study.knobs import KNOBS, unknown_knob
-from tubedem.study.output import write_csv, write_markdown, write_recommendation, write_runs_csv
-from tubedem.study.plots import plot_frontier
-from tubedem.study.points import build_points
-from tubedem.study.recommend import mark_pareto, recommend
-from tubedem.study.runner import Runner
+from tubedem.study.accuracy.aggregate import aggregate
+from tubedem.study.accuracy.formats import value_text
+from tubedem.study.accuracy.knobs import KNOBS, unknown_knob
+from tubedem.study.accuracy.output import write_csv, write_markdown, write_recommendation, write_runs_csv
+from tubedem.study.accuracy.plots import plot_frontier
+from tubedem.study.accuracy.points import build_points
+from tubedem.study.accuracy.recommend import mark_pareto, recommend
+from tubedem.study.accuracy.runner import Runner
 
 
 def plan_study(scene_path: str | Path, knob_values: dict[str, list[float]] | None, seeds: int):

@@ -2,35 +2,18 @@
 seed. A point's scenes are the base scene's TOML dictionary with the knob's value (and the seed)
 written in, put through :func:`tubedem.scene.from_dict` and the pour's own sizing checks, so a value
 the schema or the pour refuses is refused here, naming the option, before anything runs;
-:func:`toml_text` writes such a dictionary back as a scene file.
+:func:`tubedem.scenetext.toml_text` writes such a dictionary back as a scene file.
 """
 from __future__ import annotations
 
 import copy
-import json
 from dataclasses import dataclass, field
 
 from tubedem.engines.stages import pour_values
 from tubedem.errors import SceneError
 from tubedem.scene import from_dict
-from tubedem.study.knobs import KNOBS, SEED_STEP, StudyInputError, set_key
-
-
-def toml_text(d: dict) -> str:
-    """A scene dictionary as TOML (tables of str, bool, int and float values)."""
-    out = []
-    for section, body in d.items():
-        out.append(f"[{section}]")
-        for name, value in body.items():
-            if isinstance(value, bool):
-                text = "true" if value else "false"
-            elif isinstance(value, str):
-                text = json.dumps(value)
-            else:
-                text = repr(value)
-            out.append(f"{name} = {text}")
-        out.append("")
-    return "\n".join(out)
+from tubedem.scenetext import SEED_STEP, set_key, toml_text
+from tubedem.study.accuracy.knobs import KNOBS, StudyInputError
 
 
 @dataclass

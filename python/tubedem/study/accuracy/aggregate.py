@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 import statistics
 
-from tubedem.study.knobs import KNOBS
+from tubedem.study.accuracy.knobs import KNOBS
 from tubedem.io.atomic import as_number
 
 NOT_TRACKED = "not measured: the scene does not track waves (output.wave_tracking = false)"

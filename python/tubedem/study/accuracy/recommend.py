@@ -10,8 +10,8 @@ from __future__ import annotations
 import itertools
 import math
 
-from tubedem.study.aggregate import AGAINST_FINEST, ERRORS, NOT_FITTED, NOT_TRACKED, finite, seed_spread
-from tubedem.study.formats import pct, value_text
+from tubedem.study.accuracy.aggregate import AGAINST_FINEST, ERRORS, NOT_FITTED, NOT_TRACKED, finite, seed_spread
+from tubedem.study.accuracy.formats import pct, value_text
 
 ACCURACY_LEVELS = (0.01, 0.05, 0.10)
 RECOMMENDED = {   # recommendation.json key -> (error stem, title)
