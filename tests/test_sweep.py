@@ -14,6 +14,8 @@ import time
 
 import pytest
 
+from tubedem.errors import UserInputError
+
 from conftest import SMALL_SCENE
 from tubedem.study.sweep import Sweep, SweepInputError, parse_values, plan
 
@@ -71,6 +73,21 @@ def test_a_point_the_schema_refuses_stops_the_sweep_before_it_runs(scene_file, t
     with pytest.raises(SweepInputError, match="piston.speed_m_s = -0.1"):
         plan(scene_file, {"piston.speed_m_s": [0.1, -0.1]}, seeds=1)
     assert not (tmp_path / "sweep").exists()
+
+
+def test_np_and_engine_set_every_point_without_naming_it(scene_file):
+    """tubedem sweep --np 2 --engine lammps: every point's scene runs so, and its label stays the grid's."""
+    import tomllib
+
+    pts = plan(scene_file, {"piston.speed_m_s": [0.1, 0.2]}, seeds=1,
+               fixed={"numerics.processes": 2, "numerics.engine": "lammps"})
+    assert all(tomllib.loads(p.scene_text)["numerics"] == {**tomllib.loads(p.scene_text)["numerics"], "processes": 2,
+                                                             "engine": "lammps"} for p in pts)
+    assert all("processes" not in p.label and "engine" not in p.label for p in pts)
+    with pytest.raises(SweepInputError, match="numerics.processes"):
+        plan(scene_file, {"numerics.processes": [1, 2]}, seeds=1, fixed={"numerics.processes": 2})
+    with pytest.raises(UserInputError, match="numerics.processes"):
+        plan(scene_file, {"piston.speed_m_s": [0.1]}, seeds=1, fixed={"numerics.processes": 999})
 
 
 def read_csv(path):

@@ -28,6 +28,21 @@ class OneLineParser(argparse.ArgumentParser):
         raise UserInputError(f"{command}: {message}" if command else message)
 
 
+NP_HELP = ("MPI processes of the LIGGGHTS stages (sets numerics.processes; default: the scene's, else 2 for beds "
+           "of 1500 grains or more); a bed poured on N processes differs from one poured on another N")
+ENGINE_HELP = "engine of the piston stage (sets numerics.engine): lammps is the cross-check engine"
+
+
+def engine_options(engine: bool = True) -> argparse.ArgumentParser:
+    """The options of every command that runs an engine, as a parent parser: ``--np N`` and, where
+    the piston stage runs, ``--engine``."""
+    p = argparse.ArgumentParser(add_help=False)
+    p.add_argument("--np", type=int, metavar="N", help=NP_HELP)
+    if engine:
+        p.add_argument("--engine", choices=("liggghts", "lammps"), help=ENGINE_HELP)
+    return p
+
+
 def one_line_subparsers(parser: argparse.ArgumentParser, **kwargs):
     """``parser.add_subparsers`` whose parsers are :class:`OneLineParser` too."""
     return parser.add_subparsers(parser_class=OneLineParser, **kwargs)

@@ -12,7 +12,7 @@ from tubedem.io.atomic import json_text
 
 def add_hugoniot_parser(subparsers):
     s = subparsers.add_parser("hugoniot", help="Us-up fit, jump conditions and continuum shock of a piston-speed sweep")
-    s.add_argument("sweep_dir", help="the --out of `tubedem sweep SCENE --param piston.speed_m_s ...`")
+    s.add_argument("sweep_dir", metavar="SWEEP_DIR", help="the --out of `tubedem sweep SCENE --param piston.speed_m_s ...`")
     s.add_argument("--law", metavar="FILE", help="the bed's compaction_law.json (`tubedem law`)")
     s.add_argument("--law-rate", type=float, metavar="PER_S",
                    help="1/s, the strain rate to take a law of several rates at (`tubedem law CELL_DIR...`)")

@@ -25,7 +25,7 @@ def add_law_parser(subparsers):
 def run_law(args) -> int:
     from tubedem.api import open_run
     from tubedem.errors import UserInputError
-    from tubedem.study.law import hill_kapila, jammed_exponential, measure_law, write_law
+    from tubedem.study.law import measure_law, write_law
 
     from tubedem.run.cell import is_cell_dir
 
@@ -43,24 +43,9 @@ def run_law(args) -> int:
     law = measure_law(runs)
     path = write_law(law, args.out)
     if args.plot:
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-        import numpy as np
+        from tubedem.study.figures import plot_law
 
-        p, phi, sd = (np.asarray(law[k], float) for k in ("pressure_pa", "solid_fraction", "solid_fraction_spread"))
-        fig, ax = plt.subplots(figsize=(6, 4))
-        ax.errorbar(p / 1e6, phi, yerr=sd, fmt="o", ms=3, label=f"DEM, {len(runs)} run(s)")
-        hk, ex = law["hill_kapila"], law["jammed_exponential"]
-        q = np.linspace(0.0, p.max(), 200)
-        ax.plot(q / 1e6, hill_kapila(q, hk["phi0"], hk["slope_per_pa"]), label="Hill & Kapila form")
-        ax.plot(q / 1e6, jammed_exponential(q, ex["phi0"], ex["phi_max"], ex["p_c_pa"]), label="jammed exponential")
-        un = law.get("unloading") or {}
-        if "pressure_pa" in un:
-            ax.errorbar(np.asarray(un["pressure_pa"]) / 1e6, un["solid_fraction"], yerr=un["solid_fraction_spread"],
-                        fmt="s", ms=3, mfc="none", label="DEM, unloading")
-        ax.set_xlabel("pressure (MPa)"); ax.set_ylabel("solid fraction"); ax.legend()
-        fig.tight_layout(); fig.savefig(args.plot, dpi=120)
+        plot_law(law, args.plot, len(runs))
     print(json_text({"law": str(path), "phi0": law["phi0"], "hill_kapila": law["hill_kapila"],
                      "jammed_exponential": law["jammed_exponential"],
                      **({"unloading": {k: v for k, v in law["unloading"].items() if not isinstance(v, list)}}
@@ -76,17 +61,9 @@ def _rate_law(args) -> int:
     law = measure_rate_law([read_cell(d) for d in args.run_dirs])
     path = write_law(law, args.out)
     if args.plot:
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-        import numpy as np
+        from tubedem.study.figures import plot_rate_law
 
-        fig, ax = plt.subplots(figsize=(6, 4))
-        for one in law["laws"]:
-            s, phi, sd = (np.asarray(one[k], float) for k in ("axial_stress_pa", "solid_fraction", "solid_fraction_spread"))
-            ax.errorbar(s / 1e6, phi, yerr=sd, fmt="-o", ms=2, label=f"{one['strain_rate_per_s']:g} 1/s, {len(one['runs'])} seed(s)")
-        ax.set_xlabel("axial stress sigma_zz (MPa)"); ax.set_ylabel("solid fraction"); ax.legend()
-        fig.tight_layout(); fig.savefig(args.plot, dpi=120)
+        plot_rate_law(law, args.plot)
     rows = [{"strain_rate_per_s": one["strain_rate_per_s"], "seeds": one["seeds"],
              "hill_kapila_S0_per_pa": one["hill_kapila"]["S0_per_pa"],
              "axial_stress_range_pa": [one["axial_stress_pa"][0], one["axial_stress_pa"][-1]]} for one in law["laws"]]

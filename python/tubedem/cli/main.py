@@ -13,7 +13,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from tubedem.cli.common import OneLineParser, one_line_subparsers, report_errors, say, signals_stop_the_run
+from tubedem.cli.common import OneLineParser, engine_options, one_line_subparsers, report_errors, say, signals_stop_the_run
 from tubedem.errors import EXIT_STATUS, UserInputError
 from tubedem.io.atomic import json_text
 
@@ -56,8 +56,6 @@ def _with_processes(scene, n: int | None, engine: str | None = None):
     return from_dict(tomllib.loads(text), source=scene.source, text=text)
 
 
-NP_HELP = ("MPI processes of the LIGGGHTS stages (sets numerics.processes; default: the scene's, else 2 for beds "
-           "of 1500 grains or more); a bed poured on N processes differs from one poured on another N")
 
 
 def _cmd_run(args) -> int:
@@ -171,35 +169,32 @@ def build_parser() -> argparse.ArgumentParser:
     ap = OneLineParser(prog="tubedem", description=__doc__.splitlines()[0], epilog=_exit_statuses(),
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = one_line_subparsers(ap, dest="command", required=True)
-    r = sub.add_parser("run", help="run a scene end to end into a run directory")
-    r.add_argument("scene", help="scene TOML file, e.g. inputs/scenes/default.toml")
-    r.add_argument("--out", help="run directory (default results/<scene name>)")
+    r = sub.add_parser("run", help="run a scene end to end into a run directory", parents=[engine_options()])
+    r.add_argument("scene", metavar="SCENE", help="scene TOML file, e.g. inputs/scenes/default.toml")
+    r.add_argument("--out", metavar="RUN_DIR", help="run directory (default results/<scene name>)")
     r.add_argument("--quiet", action="store_true", help="print only the final JSON")
     r.add_argument("--no-progress", action="store_true", help="no progress bar even on a terminal")
     r.add_argument("--resume", action="store_true",
                    help="continue a killed piston stage in --out from its newest restart file")
     r.add_argument("--overwrite", action="store_true", help=OVERWRITE_HELP)
-    r.add_argument("--np", type=int, metavar="N", help=NP_HELP)
-    r.add_argument("--engine", choices=("liggghts", "lammps"),
-                   help="engine of the piston stage (sets numerics.engine): lammps is the cross-check engine")
     r.set_defaults(func=_cmd_run)
-    k = sub.add_parser("pack", help="build only the packing of a scene (packing/ of the run directory)")
-    k.add_argument("scene")
-    k.add_argument("--out", help="run directory (default results/<scene name>)")
+    k = sub.add_parser("pack", help="build only the packing of a scene (packing/ of the run directory)",
+                       parents=[engine_options(engine=False)])
+    k.add_argument("scene", metavar="SCENE", help="scene TOML file")
+    k.add_argument("--out", metavar="RUN_DIR", help="run directory (default results/<scene name>)")
     k.add_argument("--overwrite", action="store_true", help=OVERWRITE_HELP)
-    k.add_argument("--np", type=int, metavar="N", help=NP_HELP)
     k.set_defaults(func=_cmd_pack)
     p = sub.add_parser("report", help="redraw the plots and report.md of a finished run directory")
-    p.add_argument("run_dir")
+    p.add_argument("run_dir", metavar="RUN_DIR", help="a finished run directory")
     p.add_argument("--reanalyse", action="store_true",
                    help="first make the measurements again from the run's dumps and logs (profiles.csv, "
                         "summary.json), without LIGGGHTS: brings an earlier run up to this version's analysis")
     p.set_defaults(func=_cmd_report)
     e = sub.add_parser("explain", help="which effects a scene turns on, why, and the LIGGGHTS commands they add")
-    e.add_argument("scene")
+    e.add_argument("scene", metavar="SCENE", help="scene TOML file")
     e.set_defaults(func=_cmd_explain)
     g = sub.add_parser("render", help="write the stage scripts of a scene for its nominal bed")
-    g.add_argument("scene")
+    g.add_argument("scene", metavar="SCENE", help="scene TOML file")
     g.add_argument("--out", default="inputs",
                    help="directory for in.pour, in.perturb, in.piston and the include files inc.* (default inputs)")
     g.set_defaults(func=_cmd_render)

@@ -60,38 +60,10 @@ def cmd_predict(args) -> dict:
     except OSError as exc:
         raise UserInputError(f"--out {args.out}: cannot be written ({exc.strerror})") from None
     if args.plot:
-        _plot(result, args.plot)
+        from tubedem.study.figures import plot_prediction
+
+        plot_prediction(result, args.plot)
     brief = {k: v for k, v in result.items() if k not in ("frames", "continuum_shock")}
     brief["frames"] = [{k: v for k, v in r.items() if k != "profile"} for r in result["frames"]]
     brief["out"] = str(args.out)
     return brief
-
-
-def _plot(result: dict, path: str) -> None:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    import numpy as np
-
-    frames = result["frames"]
-    fig, (a, b, c) = plt.subplots(1, 3, figsize=(13, 4))
-    pick = frames[:: max(1, len(frames) // 5)]
-    for r in pick:
-        line, = a.plot(np.asarray(r["profile"]["s_m"]) * 1e3, np.asarray(r["profile"]["dem_pa"]) / 1e6, lw=1,
-                       label=f"{r['time_s'] * 1e6:.0f} us")
-        a.plot(np.asarray(r["profile"]["s_m"]) * 1e3, np.asarray(r["profile"]["continuum_pa"]) / 1e6, "--",
-               color=line.get_color(), lw=1)
-    a.set_xlabel("distance ahead of the piston (mm)"); a.set_ylabel("axial stress (MPa)")
-    a.set_title("DEM (solid), continuum (dashed)"); a.legend(fontsize=7)
-    for key, style, label in (("dem", "o", "DEM"), ("continuum", "s", "continuum")):
-        x = [r[f"front_{key}_m"] * 1e3 for r in frames]
-        y = [r[f"amplitude_{key}_pa"] / 1e6 for r in frames]
-        b.plot(x, y, style, ms=3, label=label)
-        c.plot([r["time_s"] * 1e6 for r in frames], x, style, ms=3, label=label)
-    b.set_xlabel("front: distance ahead of the piston (mm)"); b.set_ylabel("leading-front amplitude (MPa)"); b.legend()
-    c.set_xlabel("time (us)"); c.set_ylabel("front ahead of the piston (mm)"); c.legend()
-    fig.tight_layout()
-    try:
-        fig.savefig(path, dpi=120)
-    except (OSError, ValueError) as exc:
-        raise UserInputError(f"--plot {path}: cannot be written ({exc})") from None

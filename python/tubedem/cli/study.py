@@ -27,7 +27,7 @@ def add_study_parser(subparsers) -> argparse.ArgumentParser:
     sub.required = True
     a = sub.add_parser("accuracy", help="sweep one knob (or all) around a scene: errors against wall time",
                        description=DESCRIPTION)
-    a.add_argument("scene", help="base scene TOML, e.g. inputs/scenes/default.toml")
+    a.add_argument("scene", metavar="SCENE", help="base scene TOML, e.g. inputs/scenes/default.toml")
     a.add_argument("--knob", default="dt_fraction",
                    help="knob to sweep (default dt_fraction), or all: "
                         + "; ".join(f"{k.name}: {k.doc}" for k in KNOBS.values()))

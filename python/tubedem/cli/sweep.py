@@ -14,8 +14,11 @@ from tubedem.study.sweep import Sweep, SweepInputError, parse_values, plan
 
 
 def add_sweep_parser(subparsers):
-    s = subparsers.add_parser("sweep", help="run a scene over values of scene keys and seeds (sweep.csv)")
-    s.add_argument("scene", help="scene TOML file")
+    from tubedem.cli.common import engine_options
+
+    s = subparsers.add_parser("sweep", help="run a scene over values of scene keys and seeds (sweep.csv)",
+                              parents=[engine_options()])
+    s.add_argument("scene", metavar="SCENE", help="scene TOML file")
     s.add_argument("--param", action="append", default=[], metavar="KEY",
                    help="a scene key to sweep, e.g. piston.speed_m_s (repeat for a grid)")
     s.add_argument("--values", action="append", default=[], metavar="V1,V2,...",
@@ -24,7 +27,7 @@ def add_sweep_parser(subparsers):
     s.add_argument("--jobs", type=int, default=1, help="runs at a time on this machine, 1-64 (default 1)")
     s.add_argument("--scheduler", metavar="ADDRESS",
                    help="a running dask.distributed scheduler (e.g. tcp://host:8786) instead of local jobs")
-    s.add_argument("--out", help="sweep directory (default results/sweep/<scene name>)")
+    s.add_argument("--out", metavar="SWEEP_DIR", help="sweep directory (default results/sweep/<scene name>)")
     s.set_defaults(func=run_sweep)
     return s
 
@@ -38,7 +41,8 @@ def run_sweep(args) -> int:
     if not 1 <= args.jobs <= 64:
         raise SweepInputError(f"--jobs {args.jobs}: allowed 1 to 64")
     grid = {key: parse_values(key, text) for key, text in zip(args.param, args.values)}
-    points = plan(args.scene, grid, args.seeds)
+    fixed = {k: v for k, v in (("numerics.processes", args.np), ("numerics.engine", args.engine)) if v is not None}
+    points = plan(args.scene, grid, args.seeds, fixed=fixed)
     name = tomllib.loads(points[0].scene_text).get("scene", {}).get("name", "scene")
     out = Path(args.out or f"results/sweep/{name}")
     executor = None

@@ -14,6 +14,7 @@ import numpy as np
 
 from tubedem.errors import UserInputError
 from tubedem.theory import analytics as an
+from tubedem.theory import figures
 from tubedem.theory.compaction import (CompactionLaw, HillKapilaLaw, TabulatedLaw, friction_length_m,
                                        kappa_from_lateral_ratio, lateral_ratio_from_poisson, sound_speed_m_s)
 
@@ -33,31 +34,6 @@ def _add_scales(out: dict, args, law: CompactionLaw) -> None:
     scales = _scales(args, law)
     if scales is not None:
         out["scales"] = scales
-
-
-def _plot_against_mach(path, mach, curves: dict, point=None, critical=None) -> None:
-    """Curves (label -> values) against the piston Mach number, with a marked point or M_crit."""
-    fig, ax = _figure()
-    for label, values in curves.items():
-        ax.plot(mach, values, label=label)
-    if point is not None:
-        ax.plot([point[0]], [point[1]], "o")
-    if critical is not None:
-        ax.axvline(critical, ls="--", color="k")
-    ax.set_xlabel("piston Mach M_p")
-    ax.legend()
-    _save(fig, path)
-
-
-def _plot_pressure_profiles(path, curves) -> None:
-    """p~ against x / l_f on a log axis, one curve (x, p, label) per output time."""
-    fig, ax = _figure()
-    for x, p, label in curves:
-        ax.semilogy(x, np.where(p > 1e-3, p, np.nan), label=label)
-    ax.set_xlabel("x / l_f")
-    ax.set_ylabel("p~")
-    ax.legend(fontsize="small")
-    _save(fig, path)
 
 
 def _finite(opt, v):
@@ -223,7 +199,7 @@ def _cmd_shock(args):
     if args.plot:
         m = np.linspace(0.02, max(2.0 * mach, 1.0), 200)
         ss = [an.zero_friction_shock(mi, law) for mi in m]
-        _plot_against_mach(args.plot, m, {"shock pressure p~": [s.pressure for s in ss],
+        figures.against_mach(args.plot, m, {"shock pressure p~": [s.pressure for s in ss],
                                           "shock Mach W": [s.speed for s in ss]}, point=(mach, sw.pressure))
     return out
 
@@ -252,15 +228,7 @@ def _cmd_friction_wave(args):
                          for tau, t, P, f in snaps]}
     _add_scales(out, args, law)
     if args.plot:
-        fig, (a1, a2) = _figure(2)
-        for tau, t, P, f in snaps:
-            a1.plot(f.x, f.p / max(P, 1e-300), label=f"M_p t/eps = {tau:g}")
-            a2.plot(f.x, f.phi)
-        a1.set_ylabel("p~ / P(t)")
-        a2.set_ylabel("phi")
-        a2.set_xlabel("x / l_f")
-        a1.legend()
-        _save(fig, args.plot)
+        figures.friction_wave_snapshots(args.plot, [(tau, f, P) for tau, t, P, f in snaps])
     return out
 
 
@@ -284,7 +252,7 @@ def _cmd_critical(args):
         if args.phi1 == 1.0:
             law = HillKapilaLaw(args.phi0)
             curves["p~_inf"] = [an.asymptotic_shock_pressure(mi, law) for mi in m]
-        _plot_against_mach(args.plot, m, curves, critical=mc)
+        figures.against_mach(args.plot, m, curves, critical=mc)
     return out
 
 
@@ -303,7 +271,7 @@ def _cmd_inertialess(args):
     _add_scales(out, args, law)
     if args.plot:
         fields = [sol.fields(i, np.linspace(0.0, sol.shock_h[i] * 1.2 + 0.5, 600)) for i in range(1, sol.t.size)]
-        _plot_pressure_profiles(args.plot, [(f.x, f.p, f"t~ = {t:.3g}") for f, t in zip(fields, sol.t[1:])])
+        figures.pressure_profiles(args.plot, [(f.x, f.p, f"t~ = {t:.3g}") for f, t in zip(fields, sol.t[1:])])
     return out
 
 
@@ -337,7 +305,7 @@ def _cmd_solve(args):
         out["inertialess"] = {"shock_h": ie.shock_h, "shock_pressure": ie.shock_p}
     _add_scales(out, args, law)
     if args.plot:
-        _plot_pressure_profiles(args.plot, [(sol.x_cells[i], sol.p[i], f"t~ = {sol.times[i]:.3g}")
+        figures.pressure_profiles(args.plot, [(sol.x_cells[i], sol.p[i], f"t~ = {sol.times[i]:.3g}")
                                             for i in range(1, sol.times.size)])
     return out
 
@@ -380,12 +348,7 @@ def _cmd_wall_heating(args):
     if args.plot:
         t_max = t_melt if math.isfinite(t_melt) and t_melt > 0 else args.t_end_s
         t = np.linspace(0.0, 1.2 * max(t_max, args.t_end_s), 300)
-        fig, ax = _figure()
-        ax.plot(t * 1e6, args.t0_c + an.wall_temperature_rise_constant_flux(t, q, b_w))
-        ax.axhline(args.t_melt_c, ls="--", color="k")
-        ax.set_xlabel("t (us)")
-        ax.set_ylabel("wall surface temperature (C)")
-        _save(fig, args.plot)
+        figures.wall_temperature(args.plot, t, args.t0_c + an.wall_temperature_rise_constant_flux(t, q, b_w), args.t_melt_c)
     return out
 
 
@@ -397,24 +360,6 @@ def _float_list(opt, text):
     if not vals or any(not math.isfinite(v) or v < 0.0 for v in vals):
         raise TheoryInputError(opt, f"must be comma-separated numbers >= 0, got {text!r}")
     return vals
-
-
-def _figure(rows=1):
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(7, 3.2 * rows))
-    FigureCanvasAgg(fig)
-    axes = fig.subplots(rows, 1, sharex=True)
-    return fig, axes
-
-
-def _save(fig, path):
-    fig.tight_layout()
-    try:
-        fig.savefig(path)
-    except (OSError, ValueError) as exc:
-        raise TheoryInputError("--plot", f"cannot be written: {exc}") from None
 
 
 def _with_run(command):

@@ -87,9 +87,10 @@ def _label(values: dict, seed: int) -> str:
     return "_".join(parts + [f"seed={seed}"]).replace("/", "-")
 
 
-def plan(scene_path: str | os.PathLike, grid: dict[str, list], seeds: int) -> list[SweepPoint]:
+def plan(scene_path: str | os.PathLike, grid: dict[str, list], seeds: int, fixed: dict | None = None) -> list[SweepPoint]:
     """Every point of the grid for ``seeds`` packing seeds (the scene's, + 1000, + 2000, ...),
-    each validated by the scene schema before anything runs."""
+    each validated by the scene schema before anything runs; ``fixed`` scene keys (the command
+    line's --np and --engine) are set in every point without naming it."""
     path = Path(scene_path)
     try:
         base = tomllib.loads(path.read_text())
@@ -101,6 +102,10 @@ def plan(scene_path: str | os.PathLike, grid: dict[str, list], seeds: int) -> li
         raise SweepInputError(f"--seeds {seeds}: allowed 1 to 1000")
     if "scene.seed" in grid and seeds > 1:
         raise SweepInputError("--seeds with --param scene.seed: sweep the seed one way, not both")
+    for key, v in (fixed or {}).items():
+        if key in grid:
+            raise SweepInputError(f"--param {key}: also set by --np or --engine; allowed: one of the two")
+        set_key(base, key, v)
     first = from_dict(base, source=str(path))
     points = []
     for combo in itertools.product(*grid.values()):
