@@ -111,7 +111,16 @@ def test_the_readme_quotes_its_bench(claim):
     assert claim in README_FLAT, f"README does not say, as its bench does: {claim!r}"
 
 
-@pytest.mark.parametrize("claim", cell_law_claims() + shock_cell_claims() + engines_claims())
+def jammed_claims():
+    je = bench("hugoniot_jammed.json")["jammed_exponent"]
+    return [f"n = {je['n_measured']:.3f} [95% {je['n_measured_ci95'][0]:.3f}, {je['n_measured_ci95'][1]:.3f}]",
+            f"alpha = {je['alpha']:.3f} ± {je['alpha_sd']:.3f} [95% {je['alpha_ci95'][0]:.2f}, {je['alpha_ci95'][1]:.2f}]",
+            f"n = (alpha - 1)/(alpha + 1) = {je['n_predicted']:.3f} [95% {je['n_predicted_ci95'][0]:.3f}, "
+            f"{je['n_predicted_ci95'][1]:.3f}]: the measured n lies inside it"
+            if je["n_predicted_ci95"][0] <= je["n_measured"] <= je["n_predicted_ci95"][1] else "the measured n lies outside"]
+
+
+@pytest.mark.parametrize("claim", cell_law_claims() + shock_cell_claims() + engines_claims() + jammed_claims())
 def test_the_docs_quote_their_bench(claim):
     claim = " ".join(claim.replace("+-", "-").split())
     assert claim in DOCS_FLAT, f"neither README nor docs/ says, as its bench does: {claim!r}"
