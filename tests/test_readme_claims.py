@@ -111,6 +111,80 @@ def test_the_readme_quotes_its_bench(claim):
     assert claim in README_FLAT, f"README does not say, as its bench does: {claim!r}"
 
 
+def hugoniot_long_claims():
+    """The long bed's table on the Benchmarks page, row by row, and its fits."""
+    h = bench("hugoniot_long.json")
+    rows = []
+    for p in h["points"]:
+        c = p["continuum"]["shock_speed_m_s"]
+        rel = p["shock_speed_m_s"] / c - 1
+        rows.append(f"| {p['piston_speed_m_s']:g} | {p['shock_speed_m_s']:.0f} ± {p['shock_speed_m_s_spread']:.0f} | "
+                    f"{p['particle_velocity_m_s']:.2f} | {1e-6 * p['axial_stress_pa']:.2f} | {p['solid_fraction_behind']:.4f} | "
+                    f"{p['mass_balance_rel_residual']:+.1%} | {p['momentum_balance_rel_residual']:+.1%} ± "
+                    f"{p['momentum_balance_rel_residual_spread']:.1%} ({p['momentum_balance_rel_residual_full_stress_atom']:+.1%}) | "
+                    f"{c:.0f} ({'DEM ' if p is h['points'][0] else ''}{rel:+.0%}) |")
+    lf, pf = h["us_up_fit"], h["us_up_power_fit"]
+    return rows + [
+        f"c0 = {lf['intercept']:.0f} m/s [95% {lf['intercept_ci95'][0]:.0f}, {lf['intercept_ci95'][1]:.0f}] and "
+        f"s = {lf['slope']:.1f} [{lf['slope_ci95'][0]:.1f}, {lf['slope_ci95'][1]:.1f}]",
+        f"n = {pf['exponent']:.2f} [{pf['exponent_ci95'][0]:.2f}, {pf['exponent_ci95'][1]:.2f}]"]
+
+
+def hugoniot_loose_claims():
+    """The loose bed's bullets on the Benchmarks page."""
+    h = bench("hugoniot_loose.json")
+    lf, pf, rf = h["us_up_fit"], h["us_up_power_fit"], h["strain_rate_stress_fit"]
+    pts = h["points"]
+    us = [p["continuum_shock_speed_rel_diff"] for p in pts]
+    st = [-p["continuum_axial_stress_rel_diff"] / (1 + p["continuum_axial_stress_rel_diff"]) for p in pts]
+    mom = [p["momentum_balance_rel_residual"] for p in pts]
+    sd = [p["momentum_balance_rel_residual_spread"] for p in pts]
+    return [
+        f"Us = {lf['slope']:.2f} up + {lf['intercept']:.1f} m/s ([{lf['slope_ci95'][0]:.2f}, {lf['slope_ci95'][1]:.2f}] and "
+        f"[{lf['intercept_ci95'][0]:.1f}, {lf['intercept_ci95'][1]:.1f}]); the power fit gives n = {pf['exponent']:.2f} "
+        f"[{pf['exponent_ci95'][0]:.2f}, {pf['exponent_ci95'][1]:.2f}]".replace("[-0.0,", "[-0.0,"),
+        f"within {min(us):.1%}-{max(us):.1%} of the DEM's Us at every speed".replace("%-", "-", 1),
+        f"closes within {min(mom):+.0%} to {max(mom):+.1%} (seed sd {100 * min(sd):.1f}-{max(sd):.1%})",
+        f"grows as sigma^{rf['exponent']:.2f} [{rf['exponent_ci95'][0]:.2f}, {rf['exponent_ci95'][1]:.2f}]",
+    ]
+
+
+def engines_table_claims():
+    """The two-engine table on the Benchmarks page, from bench/engines.json."""
+    ph = bench("engines.json")["physics"]
+
+    def row(label, q, scale=1.0, fmt=".1f", unit=""):
+        a, b = q["liggghts"], q["lammps"]
+        pd = q["paired_rel_diff"]
+        return (f"| {label} | {scale * a[0]:{fmt}} ± {scale * a[1]:{fmt}}{unit} | {scale * b[0]:{fmt}} ± {scale * b[1]:{fmt}}{unit} | "
+                f"{pd[0]:+.1%} ± {pd[1]:.1%} | {q['combined_spread_rel']:.1%} |")
+    d, z = ph["demo"]["quantities"], ph["zero_friction_shock"]["quantities"]
+    return [row("friction length, fit", d["friction_length_fit_m"], 1e3, ".1f", " mm"),
+            row("delta/(mu_w K)", d["friction_length_theory_m"], 1e3, ".1f", " mm"),
+            row("K", d["K"], 1.0, ".3f"), row("mu_mob", d["mu_mobilised"], 1.0, ".3f"),
+            row(f"Us, zero_friction_shock ({ph['zero_friction_shock']['pairs']} seeds)", z["wave_speed_m_s"], 1.0, ".0f", " m/s")]
+
+
+def engine_time_claims():
+    """The profile, tuning and critical-speed figures on the Benchmarks page."""
+    pr, tu, m = bench("profile.json"), bench("tuning.json"), bench("mcrit.json")
+    row = {(r["stage"], r["ranks"]): r["breakdown"] for r in pr["rows"]}
+
+    def share(stage, ranks, part):
+        b = row[(stage, ranks)]
+        return b["parts_s"].get(part, 0.0) / b["loop_s"]
+    base = tu["variants"]["today"]["median_s"]
+    ratios = [base / v["median_s"] for n, v in tu["variants"].items() if n != "today"]
+    spread = sorted(max(v["loop_s"]) / min(v["loop_s"]) - 1 for v in tu["variants"].values())
+    gen = [r for r in m["references"] if r["rule"].startswith("(phi1")]
+    lo, hi = (f(v for r in gen for v in r["phi1_sd_interval"]) for f in (min, max))
+    return [f"on 2 ranks the piston stage spends {share('piston', 2, 'Pair'):.0%} in the pair forces, "
+            f"{share('piston', 2, 'Comm'):.0%} in communication and {share('piston', 2, 'Other'):.0%} in what",
+            f"moves by a ratio of {min(ratios):.2f}-{max(ratios):.2f}, inside the {100 * spread[0]:.0f}-{100 * spread[-1]:.0f}%",
+            f"spans {lo:.4f}-{hi:.4f} over the law bed's and the pressed bed's phi0",
+            f"within {max(abs(c['rel_error']) for c in m['controls']):.1%} (phi0 = 0.65 and 0.56, to t~ = 12)"]
+
+
 def jammed_claims():
     je = bench("hugoniot_jammed.json")["jammed_exponent"]
     return [f"n = {je['n_measured']:.3f} [95% {je['n_measured_ci95'][0]:.3f}, {je['n_measured_ci95'][1]:.3f}]",
@@ -120,7 +194,7 @@ def jammed_claims():
             if je["n_predicted_ci95"][0] <= je["n_measured"] <= je["n_predicted_ci95"][1] else "the measured n lies outside"]
 
 
-@pytest.mark.parametrize("claim", cell_law_claims() + shock_cell_claims() + engines_claims() + jammed_claims())
+@pytest.mark.parametrize("claim", cell_law_claims() + shock_cell_claims() + engines_claims() + jammed_claims() + hugoniot_long_claims() + hugoniot_loose_claims() + engines_table_claims() + engine_time_claims())
 def test_the_docs_quote_their_bench(claim):
     claim = " ".join(claim.replace("+-", "-").split())
     assert claim in DOCS_FLAT, f"neither README nor docs/ says, as its bench does: {claim!r}"

@@ -16,7 +16,6 @@ their SI unit in their name; :data:`UNITS` spells them out.
 from __future__ import annotations
 
 import csv
-import json
 import os
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
@@ -28,6 +27,7 @@ import numpy as np
 
 from tubedem.errors import UserInputError
 from tubedem.io.dumps import Frame, iter_dumps
+from tubedem.io.summary import read_summary
 
 __all__ = ["UNITS", "Profiles", "RunResult", "Table", "open_run", "run_scene", "unit_of"]
 
@@ -183,7 +183,7 @@ class RunResult:
         self.path = Path(path)
         if not self.path.is_dir():
             raise UserInputError(f"run directory {self.path}: not found")
-        self.summary: dict = _read_summary(self.path)
+        self.summary: dict = read_summary(self.path)
         n_slices = self.summary.get("slices")
         self.profiles = Profiles.read(self.path / "profiles.csv",
                                       n_slices if isinstance(n_slices, int) and n_slices > 0 else None)
@@ -275,30 +275,6 @@ class RunResult:
         from tubedem.io.universe import universe
 
         return universe(self.path, dt_s=self.summary.get("timestep_s"))
-
-
-def _failed_reason(run_dir: Path) -> str:
-    """The first line of the FAILED file a failed run leaves, as a clause for a message."""
-    failed = run_dir / "FAILED"
-    if not failed.is_file():
-        return ""
-    first = (failed.read_text(errors="replace").strip().splitlines() or [""])[0]
-    return f"; FAILED says: {first[:200]}"
-
-
-def _read_summary(run_dir: Path) -> dict:
-    p = run_dir / "summary.json"
-    if not p.is_file():
-        raise UserInputError(f"run directory {run_dir}: no summary.json (not a finished run){_failed_reason(run_dir)}")
-    try:
-        summary = json.loads(p.read_text())
-    except json.JSONDecodeError as exc:
-        raise UserInputError(f"{p}: not valid JSON ({exc.msg} at line {exc.lineno})") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise UserInputError(f"{p}: cannot be read ({exc.__class__.__name__})") from None
-    if not isinstance(summary, dict):
-        raise UserInputError(f"{p}: not a JSON object")
-    return summary
 
 
 def open_run(run_dir: str | os.PathLike) -> RunResult:

@@ -10,7 +10,6 @@ profiles.csv) is a :class:`~tubedem.errors.UserInputError` naming the file, neve
 from __future__ import annotations
 
 import csv
-import json
 import warnings
 from pathlib import Path
 
@@ -20,6 +19,7 @@ from tubedem.analysis.grain_stress import DEFINITIONS
 from tubedem.errors import UserInputError
 from tubedem.geometry import PistonMotion
 from tubedem.io.atomic import as_number
+from tubedem.io.summary import read_summary as _read_summary
 
 # the summary entries the report reads
 REPORT_KEYS = ("scene", "n_particles", "particle_diameter_m", "tube_diameter_m", "tube_over_particle_diameter",
@@ -42,20 +42,8 @@ def read_profiles(path: str | Path) -> dict[str, np.ndarray]:
 
 
 def read_summary(run_dir: Path) -> dict:
-    """summary.json of a finished run, with the entries the report reads; UserInputError naming the file."""
-    path = run_dir / "summary.json"
-    try:
-        summary = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise UserInputError(f"{path}: not found (not a finished run)") from None
-    except (OSError, ValueError) as exc:
-        raise UserInputError(f"{path}: not the summary of a run ({exc.__class__.__name__})") from None
-    if not isinstance(summary, dict):
-        raise UserInputError(f"{path}: not a JSON object (not the summary of a run)")
-    missing = [k for k in REPORT_KEYS if k not in summary]
-    if missing:
-        raise UserInputError(f"{path}: lacks {', '.join(missing)} (not the summary of a run)")
-    return summary
+    """summary.json of a finished run, with the entries the report reads (:func:`tubedem.io.summary.read_summary`)."""
+    return _read_summary(run_dir, required=REPORT_KEYS)
 
 
 def make_plots(run_dir: str | Path, summary: dict | None = None) -> list[Path]:

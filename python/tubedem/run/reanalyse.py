@@ -9,13 +9,13 @@ A run with a step-halving replay is refused: the replay's verdict lives only in 
 """
 from __future__ import annotations
 
-import json
 import re
 from dataclasses import replace
 from pathlib import Path
 
 from tubedem.errors import UserInputError
 from tubedem.io.logs import read_log
+from tubedem.io.summary import read_summary
 from tubedem.run.measure import Measurements
 from tubedem.run.piston import piston_events
 from tubedem.run.results import PistonResult
@@ -31,13 +31,9 @@ def reanalyse(run_dir: str | Path) -> dict:
     from tubedem.scene import load
 
     path = Path(run_dir)
-    summary_file = path / "summary.json"
-    if not summary_file.is_file() or (path / "FAILED").exists():
+    if not (path / "summary.json").is_file() or (path / "FAILED").exists():
         raise UserInputError(f"run directory {path}: not a finished run (no summary.json, or FAILED)")
-    try:
-        old = json.loads(summary_file.read_text())
-    except (OSError, ValueError) as exc:
-        raise UserInputError(f"{summary_file}: cannot be read ({exc.__class__.__name__})") from None
+    old = read_summary(path)
     if (old.get("stability") or {}).get("step_halving_replay"):
         raise UserInputError(f"run directory {path}: has a step-halving replay, whose verdict a re-analysis would "
                              f"lose; allowed: runs without output.step_halving_replay")
