@@ -11,7 +11,7 @@ BENCHES = [(name, []) for name in (
     "demo_bench.py", "effects_bench.py", "packing_bench.py", "accuracy_bench.py", "instruments_bench.py", "mobilisation_bench.py",
     "friction_bench.py", "seeds_bench.py", "hugoniot_bench.py", "law_rate_bench.py", "cell_law_bench.py",
     "shock_cell_bench.py", "scale_bench.py",
-    "overhead_bench.py", "pour_bench.py", "regime_bench.py", "stress_bench.py", "profile_bench.py", "tuning_bench.py")] + [("engines_bench.py", ["--physics", "--throughput"])]
+    "overhead_bench.py", "pour_bench.py", "regime_bench.py", "stress_bench.py", "profile_bench.py", "tuning_bench.py", "bitwise_bench.py", "mcrit_bench.py")] + [("engines_bench.py", ["--physics", "--throughput"])]
 
 if __name__ == "__main__":
     rc = 0

@@ -87,7 +87,11 @@ def readme_claims():
     slow = [r["dem_shock_speed_m_s"] / r["continuum_at_rate"][f"{sh['rates_per_s'][0]:g}"][0] - 1 for r in sh["shocks"]]
     m = bench("mutants.json")
     mm = lambda k: 1e3 * d[k]       # noqa: E731
+    bw = bench("bitwise.json")["methods"]
+    same = {m: r["packing_np1_np2"]["identical"] for m, r in bw.items()}
+    assert same["relaxation"] and same["lattice"] and not same["pour"], "the README says so"
     return [
+        "relaxation- and lattice-packed beds are the same bytes, and a poured one is not",
         f"K = {d['K']:.3f} (95%: {d['K_ci95'][0]:.3f}-{d['K_ci95'][1]:.3f})",
         f"the wall mobilises mu_mob = {d['mu_mobilised']:.3f} of the {0.3:g} it could",
         f"the fitted decay length is {mm('friction_length_fit_m'):.1f} mm (95%: {1e3 * d['friction_length_fit_ci95_m'][0]:.1f}-"
