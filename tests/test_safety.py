@@ -339,8 +339,8 @@ def test_a_full_disk_leaves_failed_and_one_line(tmp_path, capsys, monkeypatch):
 
 @pytest.mark.liggghts
 @pytest.mark.parametrize("breakage,needle", [
-    ("no summary", "summary.json: not found"),
-    ("invalid summary", "summary.json: not the summary of a run (JSONDecodeError)"),
+    ("no summary", "no summary.json (not a finished run)"),
+    ("invalid summary", "summary.json: not valid JSON"),
     ("summary without a key", "summary.json: lacks phi0"),
     ("no profiles", "profiles.csv: not found"),
     ("truncated profiles", "profiles.csv: not the profiles of a run"),

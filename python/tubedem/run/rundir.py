@@ -225,8 +225,9 @@ class RunDir:
         write_json_atomic(self.state_file, state, indent=1)
 
     def record(self, **facts) -> None:
-        """Facts the run computed (the piston stage's thermo_every, ...) into state.json, beside the bed."""
-        state = json.loads(self.state_file.read_text())
+        """Facts the run computed (the piston stage's thermo_every, ...) into state.json, beside the bed
+        (a stage driven without a saved bed starts the file with the facts alone)."""
+        state = json.loads(self.state_file.read_text()) if self.state_file.is_file() else {}
         state["facts"] = {**(state.get("facts") or {}), **facts}
         write_json_atomic(self.state_file, state, indent=1)
 
