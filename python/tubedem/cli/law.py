@@ -36,9 +36,10 @@ def run_law(args) -> int:
                                  "one kind")
         return _rate_law(args)
     runs = [open_run(d) for d in args.run_dirs]
-    for r in runs:
-        if r.summary.get("mu_w", 0) != 0:
-            raise UserInputError(f"run directory {r.path}: friction.tube_wall = {r.summary['mu_w']:g}; allowed: "
+    for r in runs:                   # an input: read from the run's scene, not back from its summary
+        mu_w = r.scene["friction.tube_wall"]
+        if mu_w != 0:
+            raise UserInputError(f"run directory {r.path}: friction.tube_wall = {mu_w:g}; allowed: "
                                  f"frictionless walls (uniaxial compaction, inputs/scenes/compaction_law.toml)")
     law = measure_law(runs)
     path = write_law(law, args.out)

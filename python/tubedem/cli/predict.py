@@ -44,7 +44,7 @@ def cmd_predict(args) -> dict:
         raise UserInputError(f"--out {args.out}: folder {out_dir} does not exist; allowed: a file in an existing folder")
     run = open_run(args.run_dir)
     s = run.summary
-    if not s.get("mu_w"):
+    if not run.scene["friction.tube_wall"]:          # an input: the run's scene says it
         raise UserInputError(f"run directory {run.path}: friction.tube_wall = 0; allowed: a run with wall friction")
     calib = None
     if args.calibration:
