@@ -34,9 +34,9 @@ demo: setup
 test: setup
 	TUBEDEM_REQUIRE_ENGINES=1 $(BIN)/pytest -q --durations=15
 
-# the pure-Python tests only (no liggghts needed)
+# the pure-Python tests only (no engine needed); `pytest -m "not slow"` keeps the quicker engine tests too
 test-fast: venv
-	$(BIN)/pytest -q -m "not liggghts"
+	$(BIN)/pytest -q -m "not liggghts and not lammps"
 
 bench: setup
 	$(BIN)/python bench/run_all.py

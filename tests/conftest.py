@@ -61,12 +61,15 @@ def pytest_sessionstart(session):
 
 
 def pytest_collection_modifyitems(config, items):
-    if shutil.which("liggghts"):
-        return
-    skip = pytest.mark.skip(reason="liggghts is not on PATH (make setup installs it)")
+    """Tests marked liggghts or lammps are skipped where that engine is missing (and ``make test``,
+    with TUBEDEM_REQUIRE_ENGINES=1, refused to start without it)."""
+    from tubedem.engines.lammps import lammps_executable
+
+    missing = {"liggghts": shutil.which("liggghts") is None, "lammps": lammps_executable() is None}
     for item in items:
-        if "liggghts" in item.keywords:
-            item.add_marker(skip)
+        for marker, gone in missing.items():
+            if gone and marker in item.keywords:
+                item.add_marker(pytest.mark.skip(reason=f"{marker} is not installed (make setup installs it)"))
 
 
 def run_cli(*args, cwd=ROOT, timeout=600):

@@ -19,7 +19,7 @@ from conftest import ROOT, run_cli
 from tubedem.run.cell import read_cell
 from tubedem.study.law import on_grid
 
-pytestmark = pytest.mark.liggghts
+pytestmark = [pytest.mark.liggghts, pytest.mark.slow]
 SEED = 7
 BENCH = json.loads((ROOT / "bench" / "cell_law.json").read_text())
 PHI0 = BENCH["solid_fraction_initial"]

@@ -19,7 +19,7 @@ from conftest import run_scene
 from seedbounds import all_positive, bounds
 from tubedem.analysis.robustness import analysis_variations
 
-pytestmark = pytest.mark.liggghts
+pytestmark = [pytest.mark.liggghts, pytest.mark.slow]
 
 JANSSEN_SCENE = """
 [scene]

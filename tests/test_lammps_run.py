@@ -14,10 +14,8 @@ import pytest
 
 from conftest import run_scene
 from seedbounds import all_positive, bounds
-from tubedem.engines.lammps import lammps_executable
 
-pytestmark = [pytest.mark.liggghts,
-              pytest.mark.skipif(lammps_executable() is None, reason="the lammps wheel is not installed (make setup)")]
+pytestmark = [pytest.mark.liggghts, pytest.mark.lammps, pytest.mark.slow]
 
 
 def _sha(path):

@@ -13,7 +13,7 @@ import pytest
 from conftest import run_scene
 from seedbounds import bounds
 
-pytestmark = pytest.mark.liggghts
+pytestmark = [pytest.mark.liggghts, pytest.mark.slow]
 
 BED = '''
 [scene]

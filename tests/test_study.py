@@ -242,6 +242,7 @@ def test_missing_scene_file(tmp_path, capsys):
 
 # --- the smoke sweep -----------------------------------------------------------------------------
 @pytest.mark.liggghts
+@pytest.mark.slow
 def test_timestep_sweep_on_a_tiny_elastic_bed(tmp_path, capsys):
     """Without damping or friction the piston work must all go into kinetic and elastic energy, so
     the energy residual is the integration error alone: it must shrink with the time step."""

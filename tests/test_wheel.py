@@ -45,6 +45,7 @@ def _flat(d: dict, pre: str = "") -> dict:
 
 
 @pytest.mark.liggghts
+@pytest.mark.slow
 def test_installed_wheel_runs_a_scene_as_the_source_tree(tmp_path):
     assert TINY_SCENE.count("0.010") == 1 and "frames = 8" in TINY_SCENE
     scene = tmp_path / "tiny.toml"

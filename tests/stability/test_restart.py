@@ -17,7 +17,7 @@ from runprocs import run_processes, wait_until
 from seedbounds import bounds
 from tubedem.io.logs import read_log
 
-pytestmark = pytest.mark.liggghts
+pytestmark = [pytest.mark.liggghts, pytest.mark.slow]
 
 
 def test_killed_run_resumes_from_its_restart_file(tmp_path, small_run):
