@@ -20,10 +20,9 @@ from pathlib import Path
 
 import numpy as np
 
-from harness import ROOT, provenance, provenance_line
+from harness import ROOT, provenance, provenance_line, write_bench
 
 sys.path.insert(0, str(ROOT / "python"))
-from tubedem.io.atomic import write_json_atomic  # noqa: E402
 from tubedem.io.datafile import read_data  # noqa: E402
 
 SCENE = """[scene]
@@ -123,9 +122,7 @@ def main(argv=None) -> int:
                       "packing_np1_np2": compare(a, b, "packing.data"), "packing_np1_np1": compare(a, c, "packing.data")}
         print(f"{m}: {methods[m]}", file=sys.stderr, flush=True)
     res = {"provenance": provenance(__file__, sys.argv[1:] if argv is None else argv), "methods": methods}
-    write_json_atomic(ROOT / "bench" / "bitwise.json", res, indent=1)
-    (ROOT / "bench" / "BITWISE.md").write_text(report(res))
-    print(report(res))
+    write_bench("bitwise", res, report)
     return 0
 
 

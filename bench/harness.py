@@ -50,3 +50,17 @@ def portable(path) -> str:
     """``path`` relative to the repository when it lies inside it, else its last two parts."""
     p = Path(path).resolve()
     return str(p.relative_to(ROOT)) if p.is_relative_to(ROOT) else str(Path(*p.parts[-2:]))
+
+
+def write_bench(stem: str, result: dict, report) -> str:
+    """bench/<stem>.json (strict JSON) and bench/<STEM>.md (``report(result)``), and the report printed."""
+    import sys
+
+    sys.path.insert(0, str(ROOT / "python"))
+    from tubedem.io.atomic import write_json_atomic
+
+    write_json_atomic(ROOT / "bench" / f"{stem}.json", result, indent=1)
+    text = report(result)
+    (ROOT / "bench" / f"{stem.upper()}.md").write_text(text)
+    print(text)
+    return text

@@ -22,10 +22,9 @@ import math
 import sys
 import time
 
-from harness import ROOT, provenance, provenance_line
+from harness import ROOT, provenance, provenance_line, write_bench
 
 sys.path.insert(0, str(ROOT / "python"))
-from tubedem.io.atomic import write_json_atomic  # noqa: E402
 from tubedem.study.critical import continuum_control, critical_from_asymptotes, shock_signature  # noqa: E402
 from tubedem.theory.compaction import HillKapilaLaw  # noqa: E402
 
@@ -130,9 +129,7 @@ def main() -> int:
               file=sys.stderr, flush=True)
     res = {"provenance": provenance(__file__, sys.argv[1:]), "references": references(regime), "controls": controls,
            "regime_runs": {side: on_regime_runs(regime, side) for side in ("dem", "continuum")}}
-    write_json_atomic(ROOT / "bench" / "mcrit.json", res, indent=1)
-    (ROOT / "bench" / "MCRIT.md").write_text(report(res))
-    print(report(res))
+    write_bench("mcrit", res, report)
     return 0
 
 

@@ -22,10 +22,9 @@ import sys
 import time
 from pathlib import Path
 
-from harness import ROOT, portable, provenance, provenance_line
+from harness import ROOT, portable, provenance, provenance_line, write_bench
 
 sys.path.insert(0, str(ROOT / "python"))
-from tubedem.io.atomic import write_json_atomic  # noqa: E402
 
 PARTS = ("Pair", "Neigh", "Comm", "Outpt", "Other")
 _PART_RE = re.compile(r"^(Pair|Neigh|Comm|Outpt|Modfy|Other)\s+time \(%\) = ([0-9.eE+-]+)", re.M)
@@ -109,9 +108,7 @@ def main(argv=None) -> int:
     order = {"pour": 0, "perturb": 1, "piston": 2}
     rows.sort(key=lambda r: (order.get(r["stage"], 9), r["ranks"]))
     res = {"provenance": provenance(__file__, sys.argv[1:] if argv is None else argv), "run": portable(run), "rows": rows}
-    write_json_atomic(ROOT / "bench" / "profile.json", res, indent=1)
-    (ROOT / "bench" / "PROFILE.md").write_text(report(res))
-    print(report(res))
+    write_bench("profile", res, report)
     return 0
 
 

@@ -25,11 +25,10 @@ import subprocess
 import sys
 from pathlib import Path
 
-from harness import ROOT, portable, provenance, provenance_line
+from harness import ROOT, portable, provenance, provenance_line, write_bench
 from profile_bench import breakdown
 
 sys.path.insert(0, str(ROOT / "python"))
-from tubedem.io.atomic import write_json_atomic  # noqa: E402
 
 QUANTITIES = ("K", "mu_mobilised", "friction_length_fit_m", "piston_stress_final_pa")
 
@@ -181,9 +180,9 @@ def main(argv=None) -> int:
            "seed_sd": {k: seeds[k]["sd"] for k in ("K", "mu_mobilised", "friction_length_fit_m")} | {"piston_stress_final_pa": None},
            "variants": {n: {"about": VARIANTS[n][0], "loop_s": times[n], "median_s": statistics.median(times[n]),
                             "physics": physics(dirs[n])} for n in names}}
-    write_json_atomic(ROOT / "bench" / "tuning.json", res, indent=1)
-    (ROOT / "bench" / "TUNING.md").write_text(report(res))
-    print(report(res))
+    if args.analyse_only:              # the timings are the earlier run's: so is the provenance
+        res = {**res, "provenance": old["provenance"], "reanalysed": res["provenance"]}
+    write_bench("tuning", res, report)
     return 0
 
 
