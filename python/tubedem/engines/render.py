@@ -181,18 +181,28 @@ def render_stage(scene: Scene, stage: str, values: dict, restart_file: str | Non
     tube = tube_commands(scene.section)
     if restart_file is not None:
         _script_value("restart_file", restart_file)
-    head = [f"# tubedem stage {stage} of scene '{_safe_comment(scene.scene.name)}': {STAGE_DOC[stage]}.",
+    head = _header(scene, stage, on) + variable_lines(values)
+    body = (_start(scene, stage, restart_file) + _contacts(on, stage, values, tube) + _outputs(on, stage, tube)
+            + _ending(scene, stage, on, values))
+    return "\n".join(head + body) + "\n"
+
+
+def _header(scene: Scene, stage: str, on: dict) -> list[str]:
+    """The script's comment lines: the stage, the effects on, and how to run it by hand."""
+    return [f"# tubedem stage {stage} of scene '{_safe_comment(scene.scene.name)}': {STAGE_DOC[stage]}.",
             "# Rendered by tubedem (python/tubedem/engines/render.py, effects from python/tubedem/engines/effects.py).",
             "# Effects on: " + _safe_comment(", ".join(f"{k} ({v})" for k, v in on.items()) or "none"),
             "# Runnable by hand from the repository root or a run directory:",
             f"#   liggghts -in inputs/in.{stage} -var NAME VALUE ...   (SI units throughout)",
             ""]
-    head += variable_lines(values)
-    body = [""] if restart_file else ["", "include inputs/inc.domain"]
-    if restart_file:
-        body += [f"read_restart {restart_file}", "include inputs/inc.reread"]
 
-    elif stage == "pour":
+
+def _start(scene: Scene, stage: str, restart_file: str | None) -> list[str]:
+    """Where the stage's atoms come from: a restart file, the pour's empty box, or the bed's data file."""
+    if restart_file:
+        return ["", f"read_restart {restart_file}", "include inputs/inc.reread"]
+    body = ["", "include inputs/inc.domain"]
+    if stage == "pour":
         body += ["region domain block -${box_half} ${box_half} -${box_half} ${box_half} -0.0001 ${box_height} units box"]
         grid = scene.pour.processor_grid
         if grid not in ("across", "auto"):
@@ -202,7 +212,12 @@ def render_stage(scene: Scene, stage: str, values: dict, restart_file: str | Non
         body.append("create_box 4 domain")
     else:
         body += ["read_data ${data}"]
-    body += ["neighbor      ${skin} bin", "neigh_modify  delay 0", ""]
+    return body
+
+
+def _contacts(on: dict, stage: str, values: dict, tube) -> list[str]:
+    """The neighbour list, the contact law, the walls, the piston and the integrator."""
+    body = ["neighbor      ${skin} bin", "neigh_modify  delay 0", ""]
     if values.get("youngs_modulus", 0) > 1e9:   # LIGGGHTS refuses stiffer grains in SI without it
         body.append("hard_particles yes")
     body += ["include inputs/inc.materials", *_includes(on, ["rolling_resistance", "cohesion"]),
@@ -221,8 +236,12 @@ def render_stage(scene: Scene, stage: str, values: dict, restart_file: str | Non
     if stage in ("preload", "piston"):
         body += ["include inputs/inc.piston",
                  _wall(on, "pistonwall", "piston_friction", "mesh n_meshes 1 meshes piston")]
-    body += ["fix integr all nve/sphere", ""]
-    body += _includes(on, ["per_atom_stress"])
+    return body + ["fix integr all nve/sphere", ""]
+
+
+def _outputs(on: dict, stage: str, tube) -> list[str]:
+    """The per-atom and wall-force computes, the instruments, and the thermo line."""
+    body = _includes(on, ["per_atom_stress"])
     if "wall_forces" in on:
         body.append(f"include inputs/{tube.wall_forces_include}")
     body += _includes(on, ["wall_heating", "stability_instruments"])
@@ -238,55 +257,64 @@ def render_stage(scene: Scene, stage: str, values: dict, restart_file: str | Non
     # with the instruments on, a lost grain is counted (containment), not a crash; the pour is
     # checked by Python (LIGGGHTS miscounts a two-size insertion and reports a false loss)
     lost = "ignore" if "stability_instruments" in on or stage == "pour" else "error"
-    body += [f"thermo_style custom {' '.join(thermo)}", "thermo ${thermo_every}",
-             f"thermo_modify lost {lost} norm no format float %.15g", ""]
+    return body + [f"thermo_style custom {' '.join(thermo)}", "thermo ${thermo_every}",
+                   f"thermo_modify lost {lost} norm no format float %.15g", ""]
+
+
+def _ending(scene: Scene, stage: str, on: dict, values: dict) -> list[str]:
+    """How the stage runs and ends: settle, the preload's servo and hand-over, the perturbation, or
+    the piston stage's frames and its stop."""
     if stage == "pour":
-        body.append("include inputs/inc.settle")
-    elif stage == "preload":
+        return ["include inputs/inc.settle"]
+    if stage == "preload":
         # inc.target presses to 95% of the preload (block-averaged force), inc.servo_hold holds the force there
         # the restart file hands the pressed bed on with its contacts' tangential springs (a data file loses them)
         # the servo moves the piston at a varying speed: its travel is the running mean velocity x time
-        body += ["fix servoavg all ave/time 1 1 1 v_F_pist ave window ${servo_window}",
-                 "fix pistontravel all ave/time 1 1 1 v_piston_vz ave running",
-                 "variable piston_travel equal -f_pistontravel*step*dt",
-                 "include inputs/inc.target", "include inputs/inc.servo_hold",
-                 'print "tubedem: preload held, piston force ${F_avg} N (block average), piston travel ${piston_travel} m"',
-                 "write_dump all custom ${out_dir}/preloaded.dump id type x y z vx vy vz radius modify sort id "
-                 'format "%d %d %.17g %.17g %.17g %.17g %.17g %.17g %.17g"',
-                 # without the piston's fixes (the piston stage places its own mesh on the pressed face)
-                 # and at step 0, the piston stage's first
-                 "unfix pistonwall", "unfix movepiston", "unfix piston", "unfix servoavg", "unfix pistontravel",
-                 "unfix pistonavg", "reset_timestep 0", "write_restart ${out_dir}/preloaded.restart"]
-    elif stage == "perturb":
-        body += ["run ${steps}",
-                 "write_dump all custom ${out_dir}/perturbed.dump id type x y z vx vy vz radius modify sort id "
-                 'format "%d %d %.17g %.17g %.17g %.17g %.17g %.17g %.17g"']
-    else:
-        cols = dump_columns(on, scene.section.kind)
-        ext = frame_suffix(scene)
-        # full double precision: overlaps of stiff grains are 1e-7 of their positions (a binary dump
-        # writes the doubles themselves, and takes no format)
-        fmt = " ".join("%d" if c in ("id", "type") else "%.17g" for c in cols)
-        modify = "sort id" if ext == "bin" else f'sort id format "{fmt}"'
-        body += [f"dump frames all custom ${{dump_every}} ${{out_dir}}/dumps/dump.*.{ext} {' '.join(cols)}",
-                 f"dump_modify frames {modify}", *_includes(on, ["vtk", "restart_files"]), ""]
+        return ["fix servoavg all ave/time 1 1 1 v_F_pist ave window ${servo_window}",
+                "fix pistontravel all ave/time 1 1 1 v_piston_vz ave running",
+                "variable piston_travel equal -f_pistontravel*step*dt",
+                "include inputs/inc.target", "include inputs/inc.servo_hold",
+                'print "tubedem: preload held, piston force ${F_avg} N (block average), piston travel ${piston_travel} m"',
+                "write_dump all custom ${out_dir}/preloaded.dump id type x y z vx vy vz radius modify sort id "
+                'format "%d %d %.17g %.17g %.17g %.17g %.17g %.17g %.17g"',
+                # without the piston's fixes (the piston stage places its own mesh on the pressed face)
+                # and at step 0, the piston stage's first
+                "unfix pistonwall", "unfix movepiston", "unfix piston", "unfix servoavg", "unfix pistontravel",
+                "unfix pistonavg", "reset_timestep 0", "write_restart ${out_dir}/preloaded.restart"]
+    if stage == "perturb":
+        return ["run ${steps}",
+                "write_dump all custom ${out_dir}/perturbed.dump id type x y z vx vy vz radius modify sort id "
+                'format "%d %d %.17g %.17g %.17g %.17g %.17g %.17g %.17g"']
+    return _piston_frames(scene, on, values)
 
-        if "hold_steps" in values and "unload_force" not in values:
-            # held frames fall on the frame interval: the stop itself needs no frame of its own
-            body += ["include inputs/inc.target", "include inputs/inc.hold"]
-        elif "target_force" in values:
-            # a stop between two frames writes its own frame (run 0 tallies the per-atom stress)
-            body += target_stop([f"dump last all custom 1 ${{out_dir}}/dumps/dump.*.{ext} {' '.join(cols)}",
-                                 f"dump_modify last {modify}"],
-                                [*(["include inputs/inc.hold"] if "hold_steps" in values else []),
-                                 *(["include inputs/inc.unload"] if "unload_force" in values else [])])
-        else:
-            body.append("run ${steps}")
-        if scene.output.step_halving_replay:
-            # the state the replay starts from, written once the stroke is over: a restart file
-            # written during the run would re-sort the atoms and send the run on another trajectory
-            body.append("write_restart restart/piston.*.restart")
-    return "\n".join(head + body) + "\n"
+
+def _piston_frames(scene: Scene, on: dict, values: dict) -> list[str]:
+    """The piston stage's dumped frames, its run to the stroke, target, hold or unloading, and the
+    replay's restart file."""
+    cols = dump_columns(on, scene.section.kind)
+    ext = frame_suffix(scene)
+    # full double precision: overlaps of stiff grains are 1e-7 of their positions (a binary dump
+    # writes the doubles themselves, and takes no format)
+    fmt = " ".join("%d" if c in ("id", "type") else "%.17g" for c in cols)
+    modify = "sort id" if ext == "bin" else f'sort id format "{fmt}"'
+    body = [f"dump frames all custom ${{dump_every}} ${{out_dir}}/dumps/dump.*.{ext} {' '.join(cols)}",
+            f"dump_modify frames {modify}", *_includes(on, ["vtk", "restart_files"]), ""]
+    if "hold_steps" in values and "unload_force" not in values:
+        # held frames fall on the frame interval: the stop itself needs no frame of its own
+        body += ["include inputs/inc.target", "include inputs/inc.hold"]
+    elif "target_force" in values:
+        # a stop between two frames writes its own frame (run 0 tallies the per-atom stress)
+        body += target_stop([f"dump last all custom 1 ${{out_dir}}/dumps/dump.*.{ext} {' '.join(cols)}",
+                             f"dump_modify last {modify}"],
+                            [*(["include inputs/inc.hold"] if "hold_steps" in values else []),
+                             *(["include inputs/inc.unload"] if "unload_force" in values else [])])
+    else:
+        body.append("run ${steps}")
+    if scene.output.step_halving_replay:
+        # the state the replay starts from, written once the stroke is over: a restart file
+        # written during the run would re-sort the atoms and send the run on another trajectory
+        body.append("write_restart restart/piston.*.restart")
+    return body
 
 
 def write_stage(scene: Scene, stage: str, values: dict, path: str | Path) -> Path:
