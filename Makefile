@@ -30,9 +30,11 @@ $(STAMP): pyproject.toml
 demo: setup
 	$(BIN)/tubedem run $(SCENE) --out $(OUT) --overwrite
 
-# every engine test must run: a missing liggghts or lmp is an error, not a skip
+# every engine test must run: a missing liggghts or lmp is an error, not a skip; two test processes
+# (pytest-xdist), as most engine tests run LIGGGHTS on one process
+TEST_JOBS ?= 2
 test: setup
-	TUBEDEM_REQUIRE_ENGINES=1 $(BIN)/pytest -q --durations=15
+	TUBEDEM_REQUIRE_ENGINES=1 $(BIN)/pytest -q -n $(TEST_JOBS) --durations=15
 
 # the pure-Python tests only (no engine needed); `pytest -m "not slow"` keeps the quicker engine tests too
 test-fast: venv
