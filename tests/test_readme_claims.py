@@ -189,6 +189,19 @@ def engine_time_claims():
             f"within {max(abs(c['rel_error']) for c in m['controls']):.1%} (phi0 = 0.65 and 0.56, to t~ = 12)"]
 
 
+def friction_claims():
+    """The friction-length interval figures on the Benchmarks page, from bench/friction.json."""
+    import statistics
+
+    rows = [r for r in bench("friction.json")["rows"] if not r["held"]]
+    w = [(r["l_ci"][1] - r["l_ci"][0]) / r["l_fit"] for r in rows]
+    n = len(rows)
+    return [f"One run's 95% interval of the friction length is {statistics.median(w):.0%} of it wide (median of {n} runs; "
+            f"{min(w):.1%} to {max(w):.0%};",
+            f"lies inside the run's interval in {sum(bool(r['eff_inside']) for r in rows)} of {n} runs; "
+            f"delta/(mu_w K) in {sum(bool(r['theory_inside']) for r in rows)} of {n}."]
+
+
 def jammed_claims():
     je = bench("hugoniot_jammed.json")["jammed_exponent"]
     return [f"n = {je['n_measured']:.3f} [95% {je['n_measured_ci95'][0]:.3f}, {je['n_measured_ci95'][1]:.3f}]",
@@ -198,7 +211,7 @@ def jammed_claims():
             if je["n_predicted_ci95"][0] <= je["n_measured"] <= je["n_predicted_ci95"][1] else "the measured n lies outside"]
 
 
-@pytest.mark.parametrize("claim", cell_law_claims() + shock_cell_claims() + engines_claims() + jammed_claims() + hugoniot_long_claims() + hugoniot_loose_claims() + engines_table_claims() + engine_time_claims())
+@pytest.mark.parametrize("claim", cell_law_claims() + shock_cell_claims() + engines_claims() + jammed_claims() + hugoniot_long_claims() + hugoniot_loose_claims() + engines_table_claims() + engine_time_claims() + friction_claims())
 def test_the_docs_quote_their_bench(claim):
     claim = " ".join(claim.replace("+-", "-").split())
     assert claim in DOCS_FLAT, f"neither README nor docs/ says, as its bench does: {claim!r}"
