@@ -13,39 +13,24 @@ Usage: .venv/bin/python bench/demo_bench.py [--out results/demo] [--fresh]
 from __future__ import annotations
 
 import argparse
-import datetime
-import os
-import platform
 import shutil
-import subprocess
 import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+from harness import ROOT, provenance, provenance_line
+
 sys.path.insert(0, str(ROOT / "python"))
 
 import tubedem  # noqa: E402
-from tubedem.cli.main import DIGEST_KEYS  # noqa: E402
+from tubedem.cli.main import run_digest  # noqa: E402
 from tubedem.io.atomic import write_json_atomic  # noqa: E402
 
 SCENE = ROOT / "inputs" / "scenes" / "default.toml"
 
 
-def provenance(command: str) -> dict:
-    """Commit, date, machine and cores of this measurement."""
-    try:
-        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True,
-                                check=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        commit = "unknown"
-    return {"commit": commit, "date": datetime.date.today().isoformat(), "machine": platform.machine(),
-            "cores": os.cpu_count(), "command": command}
-
-
 def digest_of(summary: dict) -> dict:
-    d = {k: summary[k] for k in DIGEST_KEYS if k in summary}
-    st = summary.get("stability") or {}
-    d.update({k: st[k] for k in ("stable", "momentum_residual_max", "max_overlap_over_radius", "contact_step_max") if k in st})
+    """`tubedem run`'s digest, and what the README's paragraph on the demo also quotes."""
+    d = run_digest(summary)
     for k in ("piston_stress_final_pa", "bed_wave_speed_m_s", "dynamic_stress_ratio"):
         d[k] = summary.get(k)
     d["stage_wall_time_s"] = summary.get("stage_wall_time_s")
@@ -58,7 +43,7 @@ def report(d: dict, prov: dict) -> str:
     walls = d["stage_wall_time_s"]
     return "\n".join([
         "# The demo: the default scene, one run", "",
-        f"Measured by `bench/demo_bench.py` (commit {prov['commit']}, {prov['date']}, {prov['cores']} cores): "
+        f"Measured by `bench/demo_bench.py` ({provenance_line(prov)}): "
         "`inputs/scenes/default.toml`, 3,300 glass-like beads (d = 1 mm, E = 6.3 GPa) in a 10 mm tube, a 40 mm bed "
         "at phi0 = 0.55, mu_w = 0.3, mu_p = 0.5, a frictionless piston at 0.1 m/s until its stress passes 1 MPa. "
         "One seed (the scene's); the seed spread of the same numbers is in SEEDS.md (`demo`).", "",
@@ -91,7 +76,7 @@ def main() -> int:
     else:
         run = tubedem.open_run(out)
     d = digest_of(run.summary)
-    prov = provenance("bench/demo_bench.py" + (" --fresh" if args.fresh else ""))
+    prov = provenance(__file__, sys.argv[1:])
     write_json_atomic(ROOT / "bench" / "demo.json", {"provenance": prov, "scene": "inputs/scenes/default.toml",
                                                      "seed": run.scene.scene.seed, "digest": d}, indent=1)
     shutil.copy(out / "axial_stress_profiles.png", ROOT / "bench" / "figures" / "demo_axial_stress_profiles.png")

@@ -26,7 +26,7 @@ import sys
 from pathlib import Path
 
 from harness import ROOT, portable, provenance, provenance_line, write_bench
-from profile_bench import breakdown
+from profile_bench import run_stage
 
 sys.path.insert(0, str(ROOT / "python"))
 
@@ -95,13 +95,10 @@ def prepared(run: Path, dest: Path, edits: dict) -> Path:
 
 
 def timed(where: Path, ranks: int) -> float:
+    """The piston stage's loop time in ``where``, launched as bench/profile_bench.py launches a stage."""
     for f in (where / "dumps").glob("dump.*"):
         f.unlink()
-    cmd = ["liggghts", "-in", "inputs/in.piston", "-log", "logs/log.piston"]
-    if ranks > 1:
-        cmd = ["mpirun", "--allow-run-as-root", "--oversubscribe", "-np", str(ranks), *cmd]
-    subprocess.run(cmd, cwd=where, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=True)
-    return breakdown((where / "logs" / "log.piston").read_text(errors="replace"))["loop_s"]
+    return run_stage(where, "piston", ranks)[0]["loop_s"]
 
 
 def physics(where: Path) -> dict:

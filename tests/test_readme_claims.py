@@ -83,8 +83,6 @@ def readme_claims():
     mom = [p["momentum_balance_rel_residual"] for p in h]
     spread = [p["momentum_balance_rel_residual_spread"] for p in h]
     assert all(abs(m) < s for m, s in zip(mom, spread)), "the README says each speed is inside its spread"
-    sh = bench("cell_law.json")
-    slow = [r["dem_shock_speed_m_s"] / r["continuum_at_rate"][f"{sh['rates_per_s'][0]:g}"][0] - 1 for r in sh["shocks"]]
     m = bench("mutants.json")
     mm = lambda k: 1e3 * d[k]       # noqa: E731
     bw = bench("bitwise.json")["methods"]
@@ -102,7 +100,7 @@ def readme_claims():
         f"{seeds['mu_mobilised']['sd']:.3f}",
         f"closes within {pct(min(mom))} to {pct(max(mom))} at every speed, each inside its seed spread "
         f"({min(spread):.1%}-{max(spread):.1%})",
-        f"the continuum Us is within {pct(min(slow))} to {pct(max(slow))} of the DEM's at every speed",
+        cell_law_claims()[0],
         f"{m['caught']} of {m['planted']} planted defects are caught by the tests named for them, and the unchanged "
         f"control by {'none' if m['controls_caught'] == 0 else m['controls_caught']}",
         shock_cell_claims()[1],

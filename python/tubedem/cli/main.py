@@ -58,6 +58,16 @@ def _with_processes(scene, n: int | None, engine: str | None = None):
 
 
 
+def run_digest(summary: dict) -> dict:
+    """What `tubedem run` prints of a summary: DIGEST_KEYS and the stability verdict."""
+    digest = {k: summary[k] for k in DIGEST_KEYS if k in summary}
+    if "stability" in summary:
+        st = summary["stability"]
+        digest["stable"] = st["stable"]
+        digest.update({k: st[k] for k in ("energy_residual_max", "momentum_residual_max", "max_overlap_over_radius", "contact_step_max")})
+    return digest
+
+
 def _cmd_run(args) -> int:
     from tubedem.run.pipeline import Run
     from tubedem.scene import load
@@ -71,12 +81,7 @@ def _cmd_run(args) -> int:
                   overwrite=args.overwrite)
         summary = run.resume() if args.resume else run.execute()
     where = run.location
-    digest = {k: summary[k] for k in DIGEST_KEYS if k in summary}
-    if "stability" in summary:
-        st = summary["stability"]
-        digest["stable"] = st["stable"]
-        digest.update({k: st[k] for k in ("energy_residual_max", "momentum_residual_max", "max_overlap_over_radius", "contact_step_max")})
-    print(json_text(digest | {"stage_wall_time_s": summary["stage_wall_time_s"], "run_dir": str(where)}, indent=2))
+    print(json_text(run_digest(summary) | {"stage_wall_time_s": summary["stage_wall_time_s"], "run_dir": str(where)}, indent=2))
     if summary.get("stable") is False:
         bad = ", ".join(f"{k} from frame {v['frame']} (step {v['step']})" if k != "engine" else f"LIGGGHTS stopped at step {v['step']}"
                         for k, v in summary["stability"]["violations"].items())
