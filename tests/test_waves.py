@@ -126,3 +126,59 @@ def test_a_frame_without_load_carries_no_front():
     tr = WaveTracker(res, z_p, LID, exclude_m=DZ).run()        # frame 1's front is then 2.6 mm in: used
     assert not tr.results.used[0] and tr.results.used[1]
     assert tr.results.us_m_s == pytest.approx(US, rel=2e-2)
+
+
+def test_a_thick_front_is_read_past_its_rise():
+    """A linear rise 8 mm (8 slices) thick: the state behind is read a thickness behind the half point, so it
+    is the plateau itself, from the first frames on, when the rise still fills most of the bed behind
+    the front."""
+    width = 0.008
+    res, z_p, phi1 = synthetic(n_frames=40, width=width, ramp=True)
+    r = WaveTracker(res, z_p, LID, exclude_m=2 * DZ).run().results
+    assert r.sigma_zz_behind_pa == pytest.approx(1.5 * P1, rel=1e-3)
+    assert r.particle_velocity_m_s == pytest.approx(UP, rel=1e-3)
+    assert r.phi_behind == pytest.approx(phi1, rel=1e-4)
+
+
+def test_the_thickness_growth_of_a_spreading_front():
+    """A ramp whose width grows linearly in time at 12 m/s: the tracked 10-90% thickness grows at
+    0.8 x 12 m/s; a steady front's growth is 0."""
+    steady = WaveTracker(*synthetic(n_frames=40, width=0.004, ramp=True)[:2], LID, exclude_m=2 * DZ).run().results
+    assert abs(steady.thickness_growth_m_s) < 1.0
+    res, z_p, _ = synthetic(n_frames=40, width=0.004, ramp=True)
+    t = np.asarray(res.times)
+    edges = np.asarray(res.edges_m)
+    z = 0.5 * (edges[:-1] + edges[1:])
+    width = 0.004 + 12.0 * t
+    step = np.clip((z[None, :] - (LID - US * t)[:, None]) / width[:, None] + 0.5, 0.0, 1.0)
+    step[z[None, :] > z_p[:, None]] = 0.0
+    res["pressure_pa"] = P1 * step
+    res["sigma_zz_pa"] = 1.5 * P1 * step
+    r = WaveTracker(res, z_p, LID, exclude_m=2 * DZ).run().results
+    assert r.thickness_growth_m_s == pytest.approx(0.8 * 12.0, rel=0.1)
+
+
+def test_the_stress_over_momentum_rate_is_one_for_newton_and_two_for_a_doubled_stress():
+    """A bed whose every slice behind the front moves at UP and whose front advances at US gains momentum at
+    rho_s phi0 Us up A: the piston face carries that stress, so a sigma_zz of rho_s phi0 Us up next to the
+    piston gives 1, twice it gives 2. A wall holding the bed with shear tau over the loaded length adds
+    tau P L to the face's force."""
+    from tubedem.analysis.waves import stress_over_momentum_rate
+
+    res, z_p, phi1 = synthetic(n_frames=40, width=0.002, ramp=True)
+    edges = np.asarray(res.edges_m)
+    below = np.clip((z_p[:, None] - edges[None, :-1]) / DZ, 0.0, 1.0)          # share of a slice under the piston
+    res["solid_fraction"] = res["solid_fraction"] * below                      # no grains above the piston face
+    tr = WaveTracker(res, z_p, LID, exclude_m=2 * DZ).run()
+    sigma = RHO * PHI0 * US * UP
+    area, perimeter = 7.85e-5, 0.0314
+    kw = dict(density_kg_m3=RHO, area_m2=area, perimeter_m=perimeter, exclude_m=2 * DZ)
+    res["sigma_zz_pa"] = np.full_like(res["pressure_pa"], sigma)
+    assert stress_over_momentum_rate(res, z_p, tr.results.used, **kw) == pytest.approx(1.0, rel=0.02)
+    res["sigma_zz_pa"] = 2 * res["sigma_zz_pa"]
+    assert stress_over_momentum_rate(res, z_p, tr.results.used, **kw) == pytest.approx(2.0, rel=0.02)
+    res["sigma_zz_pa"] = res["sigma_zz_pa"] / 2
+    res["wall_shear_pa"] = np.where(res["pressure_pa"] > 0, sigma * area / perimeter / 0.01, 0.0)   # tau P dz summed
+    loaded = np.sum(res["pressure_pa"] > 0, axis=1) * DZ                                           # loaded length
+    expected = np.median([1.0 / (1.0 + loaded[k] / 0.01) for k in np.nonzero(tr.results.used)[0][1:-1]])
+    assert stress_over_momentum_rate(res, z_p, tr.results.used, **kw) == pytest.approx(expected, rel=0.05)

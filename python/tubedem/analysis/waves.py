@@ -22,7 +22,8 @@ import numpy as np
 from tubedem.analysis.base import FrameAnalysis, Results
 from tubedem.analysis.slices import SliceProfile
 
-__all__ = ["WAVE_CSV_COLUMNS", "WaveResults", "WaveTracker", "jump_conditions", "measured_jump_conditions", "plot_front"]
+__all__ = ["WAVE_CSV_COLUMNS", "WaveResults", "WaveTracker", "jump_conditions", "measured_jump_conditions", "plot_front",
+           "stress_over_momentum_rate"]
 
 WAVE_CSV_COLUMNS = ("time_s", "piston_m", "front_m", "behind_pa", "thickness_m", "used")
 
@@ -70,6 +71,8 @@ class WaveTracker(FrameAnalysis):
     that marks the front. Slices within ``exclude_m`` of the piston are left out of the plateau
     (they feel the piston face), and a frame enters the Us fit only when its front is at least
     ``exclude_m`` ahead of the piston and behind ``end_z_m + exclude_m`` (the end plate at ``end_z_m``).
+    The state behind (phi, up, sigma_zz) is read past the rise: from ``exclude_m`` off the piston to
+    one 10-90% thickness (at least ``exclude_m``) behind the front's half point.
     """
 
     results_class = WaveResults
@@ -140,6 +143,9 @@ class WaveTracker(FrameAnalysis):
         used = (math.isfinite(front) and front >= 2 * self.exclude_m
                 and z_p - front >= self.end_z_m + self.exclude_m)
         behind_all = (x >= self.exclude_m) & (x <= front - self.exclude_m) if math.isfinite(front) else np.zeros(x.size, bool)
+        # the state behind is read a full front thickness behind the half point: nearer, the zone holds the
+        # upper half of the rise (a thick front read 5-7% low in stress, bench/HUGONIOT_LOOSE.md)
+        state = (behind_all & (x <= front - thick)) if math.isfinite(thick) else behind_all
         ahead = x >= front + self.exclude_m if math.isfinite(front) else np.zeros(x.size, bool)
 
         def med(name, mask):
@@ -151,11 +157,11 @@ class WaveTracker(FrameAnalysis):
         acc["behind_pa"].append(plateau)
         acc["thickness_m"].append(thick)
         acc["used"].append(bool(used and behind_all.any()))
-        acc["phi_behind"].append(med("solid_fraction", behind_all))
+        acc["phi_behind"].append(med("solid_fraction", state))
         acc["phi_ahead"].append(med("solid_fraction", ahead))
-        acc["vz_behind"].append(med("vz_m_s", behind_all))
-        acc["sigma_zz_behind"].append(med("sigma_zz_pa", behind_all))
-        acc["mean_flow_flux_behind"].append(med("mean_flow_flux_pa", behind_all))
+        acc["vz_behind"].append(med("vz_m_s", state))
+        acc["sigma_zz_behind"].append(med("sigma_zz_pa", state))
+        acc["mean_flow_flux_behind"].append(med("mean_flow_flux_pa", state))
         acc["strain_rate_max"].append(self._strain_rate_max(profile, inside, order, x, front))
 
     def _strain_rate_max(self, profile, inside, order, x, front) -> float:
@@ -208,6 +214,11 @@ class WaveTracker(FrameAnalysis):
         res.phi_ahead = med("phi_ahead")
         res.particle_velocity_m_s = -med("vz_behind")        # the piston pushes toward -z
         res.thickness_median_m = med("thickness_m")
+        # a steady front keeps its thickness; a spreading one (a compression fan) carries no single state
+        # behind it, and its jump conditions hold only as far as it spreads
+        grow = u & np.isfinite(res.thickness_m)
+        res.thickness_growth_m_s = (float(np.polyfit(t[grow], res.thickness_m[grow], 1)[0])
+                                    if grow.sum() >= 3 else nan)
         del self._acc
 
     def summary(self, density_kg_m3: float, piston_speed_m_s: float) -> dict:
@@ -229,10 +240,44 @@ class WaveTracker(FrameAnalysis):
                 "wave_solid_fraction_behind": f(r.phi_behind), "wave_solid_fraction_ahead": f(r.phi_ahead),
                 "wave_particle_velocity_m_s": f(r.particle_velocity_m_s),
                 "wave_thickness_m": f(r.thickness_median_m), "wave_rise_time_s": f(rise),
+                "wave_thickness_growth_m_s": f(r.thickness_growth_m_s),
                 "wave_speed_mass_balance_m_s": f(us_mass), "wave_sigma_momentum_balance_pa": f(sigma_mom),
                 "wave_solid_fraction_behind_mass_balance": f(phi_mass),
                 "wave_sigma_momentum_balance_measured_pa": f(sigma_meas)}
 
+
+
+def stress_over_momentum_rate(slices, z_piston_m, used, *, density_kg_m3: float, area_m2: float,
+                              perimeter_m: float, exclude_m: float) -> float:
+    """The contact stress next to the piston over the stress Newton's law puts on the piston face.
+
+    The bed's axial momentum P(t) = sum_s rho_s phi_s v_z,s A dz_s (the slices' own, so from the
+    dumped velocities, not from any stress) changes as the piston face pushes and the walls hold:
+    sigma_face A = -dP/dt + F_wall,z (the piston pushes toward -z; F_wall,z = sum wall_shear P dz,
+    zero in a frictionless tube). The ratio of sigma_zz over the slices between ``exclude_m`` and
+    2 ``exclude_m`` from the piston to sigma_face, median over the ``used`` frames (central
+    differences, so the first and last frames are left out), is 1 when the virial stress carries
+    the momentum the bed gains; it does not assume a steady wave. NaN without velocities."""
+    if "vz_m_s" not in slices or "sigma_zz_pa" not in slices:
+        return math.nan
+    t = np.asarray(slices.times, dtype=float)
+    dz = np.asarray(slices.dz_m, dtype=float)
+    vz = np.nan_to_num(np.asarray(slices["vz_m_s"], dtype=float))
+    momentum = (density_kg_m3 * area_m2) * np.sum(np.asarray(slices["solid_fraction"]) * vz * dz, axis=1)
+    wall = (perimeter_m * np.sum(np.nan_to_num(np.asarray(slices["wall_shear_pa"])) * dz, axis=1)
+            if "wall_shear_pa" in slices else np.zeros(t.size))
+    z_c = np.asarray(slices.z_centres_m, dtype=float)
+    ratios = []
+    for k in np.nonzero(np.asarray(used, dtype=bool))[0]:
+        if k == 0 or k + 1 >= t.size or not t[k + 1] > t[k - 1]:
+            continue
+        face = (-(momentum[k + 1] - momentum[k - 1]) / (t[k + 1] - t[k - 1]) + wall[k]) / area_m2
+        x = z_piston_m[k] - z_c
+        near = (x >= exclude_m) & (x <= 2.0 * exclude_m)
+        sig = _finite_median(np.asarray(slices["sigma_zz_pa"][k])[near]) if near.any() else math.nan
+        if face > 0 and math.isfinite(sig):
+            ratios.append(sig / face)
+    return float(np.median(ratios)) if ratios else math.nan
 
 
 def _finite_median(v: np.ndarray) -> float:

@@ -146,7 +146,7 @@ class Measurements:
 
     def _waves(self, res, z_p) -> dict:
         """Front tracking and Us (waves.py): waves.csv, wave_front.png and the summary entries."""
-        from tubedem.analysis.waves import WAVE_CSV_COLUMNS, WaveTracker, plot_front
+        from tubedem.analysis.waves import WAVE_CSV_COLUMNS, WaveTracker, plot_front, stress_over_momentum_rate
 
         s = self.scene
         # two slices, and never under two grain diameters: a finer slicing resolves the profile
@@ -156,6 +156,10 @@ class Measurements:
         write_csv_atomic(self.out / "waves.csv", WAVE_CSV_COLUMNS, tr.results.rows())
         plot_front(tr.results, self.out / "wave_front.png", title=s.scene.name)
         out = tr.summary(s.material.density_kg_m3, s.piston.speed_m_s)
+        ratio = stress_over_momentum_rate(res, z_p, tr.results.used, density_kg_m3=s.material.density_kg_m3,
+                                          area_m2=self.section.area_m2, perimeter_m=self.section.perimeter_m,
+                                          exclude_m=exclude)
+        out["wave_stress_over_momentum_rate"] = ratio if math.isfinite(ratio) else None
         if tr.results.frames_used >= 3 and "per_atom_stress" in active_effects(s, "piston"):
             out["wave_structure"] = self._wave_structure(res, z_p, tr.results, exclude)
         if tr.results.frames_used >= 3 and "velocities" in active_effects(s, "piston"):
