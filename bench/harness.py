@@ -5,6 +5,8 @@ machine, cores, command); ``mean_sd`` is the mean and seed standard deviation of
 (None when there are none); ``portable`` names a path relative to the repository, never by this
 machine's absolute path.
 
+``reanalyse_runs`` brings a sweep's finished runs to this version's analysis before a bench reads them.
+
 Usage (from a bench script in bench/): ``from harness import ROOT, mean_sd, portable, provenance``
 """
 from __future__ import annotations
@@ -64,3 +66,21 @@ def write_bench(stem: str, result: dict, report) -> str:
     (ROOT / "bench" / f"{stem.upper()}.md").write_text(text)
     print(text)
     return text
+
+
+def reanalyse_runs(run_dirs, echo=print) -> int:
+    """Make the measurements of every finished run in ``run_dirs`` again from its dumps and logs
+    (``tubedem report --reanalyse``, in this process); returns how many were reanalysed."""
+    import sys
+
+    sys.path.insert(0, str(ROOT / "python"))
+    from tubedem.run.reanalyse import reanalyse
+
+    n = 0
+    for d in run_dirs:
+        d = Path(d)
+        if (d / "summary.json").is_file() and not (d / "FAILED").exists():
+            reanalyse(d)
+            n += 1
+            echo(f"reanalysed {portable(d)}")
+    return n

@@ -36,6 +36,7 @@ from tubedem.study.hugoniot import hugoniot, runs_of_sweep, write_hugoniot  # no
 from tubedem.study.law import measure_law, run_points, stress_strain_exponent, write_law  # noqa: E402
 from tubedem.study.sweep import Sweep, plan  # noqa: E402
 from tubedem.io.atomic import write_json_atomic  # noqa: E402
+from harness import reanalyse_runs  # noqa: E402
 
 SPEEDS_M_S = (2.5, 5.0, 7.5, 10.0, 15.0, 20.0)
 
@@ -91,11 +92,16 @@ def main() -> int:
     ap.add_argument("--bed", choices=sorted(BEDS), default="short",
                     help="short: the 96 mm bed (HUGONIOT.md); long: the 300 mm bed (HUGONIOT_LONG.md); loose and "
                          "jammed: the two regimes (HUGONIOT_LOOSE.md, HUGONIOT_JAMMED.md)")
+    ap.add_argument("--reanalyse", action="store_true",
+                    help="first make the finished runs' measurements again with this version's analysis")
     args = ap.parse_args()
     bed = BEDS[args.bed]
     args.seeds = args.seeds or bed.seeds
     out = Path(args.out) if args.out else ROOT / "results" / ("hugoniot" + bed.suffix)
     done = Sweep(bed.points(args.seeds), out).run(jobs=args.jobs, echo=lambda m: print(m, file=sys.stderr))
+    if args.reanalyse:
+        reanalyse_runs([out / "runs" / p.label for p in done], echo=lambda m: print(m, file=sys.stderr))
+        done = Sweep(bed.points(args.seeds), out).run(jobs=args.jobs)       # the summaries as they are now
     # the runs' own wall time (a sweep that reuses finished runs takes none)
     wall = sum(sum(v for v in (p.summary.get("stage_wall_time_s") or {}).values() if v) for p in done if p.summary)
     failed = [p for p in done if p.status not in ("done", "skipped")]
@@ -114,6 +120,7 @@ def main() -> int:
         h["jammed_exponent"] = jammed_exponent(h, finished)
     write_hugoniot(h, out, law)
     old_json = ROOT / "bench" / f"hugoniot{bed.suffix}.json"
+    h["momentum_residual_before_state_zone"] = before_state_zone(old_json)
     timing = {}
     if not args.time_jobs and old_json.is_file():        # a report run keeps the timing measured before
         timing = {int(k): v for k, v in (json.loads(old_json.read_text()).get("jobs_wall_s") or {}).items()}
@@ -231,6 +238,7 @@ def write_report(bed, h, wall, seeds, failed, timing, structure=(), law_phi0=flo
                   "| piston (m/s) | runs | up / piston | (sigma_zz - p)/p behind | cells' sigma_zz - p, min / max (MPa) | "
                   "KS D, normal | excess kurtosis | gamma shape, KS p | sideways momentum share |",
                   "|---|---|---|---|---|---|---|---|---|", *structure]
+    lines += steadiness_section(h)
     lines += front_section(h)
     je = h.get("jammed_exponent")
     if je:
@@ -257,6 +265,51 @@ def write_report(bed, h, wall, seeds, failed, timing, structure=(), law_phi0=flo
         lines += ["", f"The 20 m/s point, 2 seeds, as a sweep: {timing[1]:.1f} s at --jobs 1, {timing[2]:.1f} s at --jobs 2 "
                       f"(each run is itself 2 MPI processes on this 2-core machine)."]
     (ROOT / "bench" / bed.report).write_text("\n".join(lines) + "\n")
+
+
+def before_state_zone(old_json: Path) -> dict:
+    """Per piston speed, the momentum residual as the state behind was read before it moved past the rise
+    (from 2 mm off the piston to 2 mm behind the front's half point): the previous bench file's, kept once."""
+    if not old_json.is_file():
+        return {}
+    old = json.loads(old_json.read_text())
+    if "momentum_residual_before_state_zone" in old:
+        return old["momentum_residual_before_state_zone"]
+    return {f"{p['piston_speed_m_s']:g}": [p["momentum_balance_rel_residual"], p["momentum_balance_rel_residual_spread"]]
+            for p in old.get("points", [])}
+
+
+def steadiness_section(h: dict) -> list[str]:
+    """Per speed: the momentum residual now and before the reading zone moved, and what says whether the wave
+    is steady (up over the piston speed, the front's thickness growth over Us) and whether the contact stress
+    carries the bed's momentum (sigma_zz next to the piston over the stress of the bed's momentum rate)."""
+    pts = [p for p in h["points"] if "stress_over_momentum_rate" in p]
+    if not pts:
+        return []
+    before = h.get("momentum_residual_before_state_zone") or {}
+
+    def ms(p, k, fmt):
+        return f"{p[k]:{fmt}} +- {p[k + '_spread']:{fmt.lstrip('+')}}"
+
+    out = ["", "## Is the wave steady, and does the stress carry the momentum?", "",
+           "The jump conditions hold across a steady wave. Per speed, mean +- sd over the seeds: the momentum residual "
+           "(sigma - rho_s phi0 Us up)/sigma with the state behind read past the rise (from 2 slices off the piston to "
+           "one 10-90% thickness behind the front's half point), and before that change (to 2 mm behind the half point, "
+           "where a thick front's upper rise was read as the state); up over the piston speed (1 when the compacted bed "
+           "moves with the piston); the growth of the front's 10-90% thickness over Us (0 for a steady front); and "
+           "sigma_zz in the slices 2-4 mm off the piston over the stress the bed's momentum rate puts on the piston face "
+           "(-dP/dt / A from the slices' velocities, plus the walls' hold; tubedem.analysis.waves.stress_over_momentum_rate), "
+           "minus 1: this one needs no steady wave, and tests the contact stress against Newton's law.", "",
+           "| piston (m/s) | momentum residual | before | up / piston | thickness growth / Us | stress / momentum rate - 1 |",
+           "|---|---|---|---|---|---|"]
+    for p in pts:
+        b = before.get(f"{p['piston_speed_m_s']:g}")
+        r = p["stress_over_momentum_rate"] - 1.0
+        out.append(f"| {p['piston_speed_m_s']:g} | {ms(p, 'momentum_balance_rel_residual', '+.3f')} | "
+                   + (f"{b[0]:+.3f} +- {b[1]:.3f}" if b else "-")
+                   + f" | {ms(p, 'up_over_piston', '.3f')} | {ms(p, 'thickness_growth_over_us', '+.3f')} | "
+                   f"{r:+.3f} +- {p['stress_over_momentum_rate_spread']:.3f} |")
+    return out
 
 
 def front_section(h: dict) -> list[str]:

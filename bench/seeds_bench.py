@@ -7,7 +7,7 @@ phi0 = 0.46), each run for --seeds seeds (15486863 + 1000 k, not the tests' own 
 runs reused. Per scene: mean, standard deviation and range of the quantities the tests bound, and
 the wave jump conditions in both forms (docs/theory.md 2.4). Writes bench/SEEDS.md and bench/seeds.json.
 
-Usage: .venv/bin/python bench/seeds_bench.py [--seeds 6] [--jobs 2] [--out results/seeds]
+Usage: .venv/bin/python bench/seeds_bench.py [--seeds 6] [--jobs 2] [--out results/seeds] [--scenes a,b] [--reanalyse]
 """
 from __future__ import annotations
 
@@ -28,6 +28,7 @@ from test_regime_run import _scene as regime_scene  # noqa: E402
 from test_unload_run import UNLOAD_SCENE  # noqa: E402
 from test_wave_run import SHOCK_SCENE  # noqa: E402
 from tubedem.study.sweep import Sweep, plan  # noqa: E402
+from harness import reanalyse_runs  # noqa: E402
 from tubedem.io.atomic import write_json_atomic  # noqa: E402
 
 SCENES = {
@@ -107,6 +108,8 @@ def main() -> int:
     ap.add_argument("--out", default=str(ROOT / "results" / "seeds"))
     ap.add_argument("--scenes", default=",".join([*SCENES, "regime"]),
                     help="the scenes to run (default all); the others keep their entries of bench/seeds.json")
+    ap.add_argument("--reanalyse", action="store_true",
+                    help="first make the finished runs' measurements again with this version's analysis")
     args = ap.parse_args()
     chosen = args.scenes.split(",")
     unknown = [n for n in chosen if n not in SCENES and n != "regime"]
@@ -128,6 +131,8 @@ def main() -> int:
         key = "friction.tube_wall"
         value = 0.0 if name.startswith("shock") or name == "unload" else 0.3      # the scene's own wall
         done = Sweep(plan(scene, {key: [value]}, args.seeds), out).run(jobs=args.jobs, echo=lambda m: print(m, file=sys.stderr))
+        if args.reanalyse and reanalyse_runs([out / "runs" / p.label for p in done], echo=lambda m: print(m, file=sys.stderr)):
+            done = Sweep(plan(scene, {key: [value]}, args.seeds), out).run(jobs=args.jobs)     # as they are now
         summaries = [p.summary for p in done if p.status in ("done", "skipped")]
         if name == "unload":
             report[name] = {"runs": len(summaries), "seeds": [p.seed for p in done],

@@ -144,7 +144,13 @@ def _front_quantities(group: list[dict]) -> list[tuple[str, list]]:
                                    if s.get("wave_thickness_m") else None)),
              ("sideways_speed_over_up", every(lambda s: t(s, "component_abs_mean_m_s") / s["wave_particle_velocity_m_s"]
                                               if t(s, "component_abs_mean_m_s") is not None else None)),
-             ("ks_normal_statistic", every(lambda s: t(s, "ks_normal_statistic")))]
+             ("ks_normal_statistic", every(lambda s: t(s, "ks_normal_statistic"))),
+             # is the wave steady (its jump conditions hold only then), and does the contact stress carry the
+             # momentum the bed gains (Newton at the piston face, steady or not)?
+             ("thickness_growth_over_us", every(lambda s: s["wave_thickness_growth_m_s"] / s["wave_speed_m_s"]
+                                                if s.get("wave_thickness_growth_m_s") is not None else None)),
+             ("up_over_piston", every(lambda s: s["wave_particle_velocity_m_s"] / s["piston_speed_m_s"])),
+             ("stress_over_momentum_rate", every(lambda s: s.get("wave_stress_over_momentum_rate")))]
     return [(k, v) for k, v in pairs if v is not None]
 
 
