@@ -129,11 +129,11 @@ def test_a_frame_without_load_carries_no_front():
 
 
 def test_a_thick_front_is_read_past_its_rise():
-    """A linear rise 8 mm (8 slices) thick: the state behind is read a thickness behind the half point, so it
-    is the plateau itself, from the first frames on, when the rise still fills most of the bed behind
-    the front."""
-    width = 0.008
-    res, z_p, phi1 = synthetic(n_frames=40, width=width, ramp=True)
+    """A linear rise 10 mm (10 slices) thick, its front never more than 17 mm from the piston: the state behind
+    is read a thickness behind the half point, so it is the plateau itself. Read up to 2 slices behind the
+    half point, the rise's upper half would enter the state and put sigma and up 5% low."""
+    width = 0.010
+    res, z_p, phi1 = synthetic(n_frames=40, width=width, ramp=True, t_end=120e-6)   # the front within 17 mm
     r = WaveTracker(res, z_p, LID, exclude_m=2 * DZ).run().results
     assert r.sigma_zz_behind_pa == pytest.approx(1.5 * P1, rel=1e-3)
     assert r.particle_velocity_m_s == pytest.approx(UP, rel=1e-3)
@@ -180,5 +180,7 @@ def test_the_stress_over_momentum_rate_is_one_for_newton_and_two_for_a_doubled_s
     res["sigma_zz_pa"] = res["sigma_zz_pa"] / 2
     res["wall_shear_pa"] = np.where(res["pressure_pa"] > 0, sigma * area / perimeter / 0.01, 0.0)   # tau P dz summed
     loaded = np.sum(res["pressure_pa"] > 0, axis=1) * DZ                                           # loaded length
-    expected = np.median([1.0 / (1.0 + loaded[k] / 0.01) for k in np.nonzero(tr.results.used)[0][1:-1]])
+    k = np.nonzero(tr.results.used)[0]
+    t = np.asarray(res.times)[k]
+    expected = (t[-1] - t[0]) / np.trapezoid(1.0 + loaded[k] / 0.01, t)      # the mean stress over the mean face stress
     assert stress_over_momentum_rate(res, z_p, tr.results.used, **kw) == pytest.approx(expected, rel=0.05)

@@ -254,30 +254,36 @@ def stress_over_momentum_rate(slices, z_piston_m, used, *, density_kg_m3: float,
     The bed's axial momentum P(t) = sum_s rho_s phi_s v_z,s A dz_s (the slices' own, so from the
     dumped velocities, not from any stress) changes as the piston face pushes and the walls hold:
     sigma_face A = -dP/dt + F_wall,z (the piston pushes toward -z; F_wall,z = sum wall_shear P dz,
-    zero in a frictionless tube). The ratio of sigma_zz over the slices between ``exclude_m`` and
-    2 ``exclude_m`` from the piston to sigma_face, median over the ``used`` frames (central
-    differences, so the first and last frames are left out), is 1 when the virial stress carries
-    the momentum the bed gains; it does not assume a steady wave. NaN without velocities."""
+    zero in a frictionless tube). Over the ``used`` frames, from the first to the last, the time
+    mean of sigma_zz over the slices between ``exclude_m`` and 2 ``exclude_m`` from the piston
+    (trapezoids) over the mean face stress, -(P_last - P_first)/(t_last - t_first)/A plus the
+    walls' mean hold: 1 when the virial stress carries the momentum the bed gains. It assumes no
+    steady wave, and, as impulses, it is not thrown by a loose bed's frame-to-frame jolts (its
+    piston force halves and doubles between frames). NaN without velocities or two used frames."""
     if "vz_m_s" not in slices or "sigma_zz_pa" not in slices:
         return math.nan
+    frames = np.nonzero(np.asarray(used, dtype=bool))[0]
     t = np.asarray(slices.times, dtype=float)
+    if frames.size < 2 or not t[frames[-1]] > t[frames[0]]:
+        return math.nan
     dz = np.asarray(slices.dz_m, dtype=float)
     vz = np.nan_to_num(np.asarray(slices["vz_m_s"], dtype=float))
     momentum = (density_kg_m3 * area_m2) * np.sum(np.asarray(slices["solid_fraction"]) * vz * dz, axis=1)
     wall = (perimeter_m * np.sum(np.nan_to_num(np.asarray(slices["wall_shear_pa"])) * dz, axis=1)
             if "wall_shear_pa" in slices else np.zeros(t.size))
     z_c = np.asarray(slices.z_centres_m, dtype=float)
-    ratios = []
-    for k in np.nonzero(np.asarray(used, dtype=bool))[0]:
-        if k == 0 or k + 1 >= t.size or not t[k + 1] > t[k - 1]:
-            continue
-        face = (-(momentum[k + 1] - momentum[k - 1]) / (t[k + 1] - t[k - 1]) + wall[k]) / area_m2
+    near = []
+    for k in frames:
         x = z_piston_m[k] - z_c
-        near = (x >= exclude_m) & (x <= 2.0 * exclude_m)
-        sig = _finite_median(np.asarray(slices["sigma_zz_pa"][k])[near]) if near.any() else math.nan
-        if face > 0 and math.isfinite(sig):
-            ratios.append(sig / face)
-    return float(np.median(ratios)) if ratios else math.nan
+        zone = (x >= exclude_m) & (x <= 2.0 * exclude_m)
+        near.append(_finite_median(np.asarray(slices["sigma_zz_pa"][k])[zone]) if zone.any() else math.nan)
+    near = np.asarray(near)
+    if not np.all(np.isfinite(near)):
+        return math.nan
+    tt = t[frames]
+    span = tt[-1] - tt[0]
+    face = (-(momentum[frames[-1]] - momentum[frames[0]]) / span + np.trapezoid(wall[frames], tt) / span) / area_m2
+    return float(np.trapezoid(near, tt) / span / face) if face > 0 else math.nan
 
 
 def _finite_median(v: np.ndarray) -> float:
