@@ -39,7 +39,7 @@ from harness import mean_sd, portable, provenance as _provenance  # noqa: E402
 SCENE = ROOT / "bench" / "scenes" / "hugoniot_long.toml"
 HUGONIOT = ROOT / "bench" / "hugoniot_long.json"
 LAW_RATE = ROOT / "bench" / "law_rate.json"
-SEEDS = (101, 102, 103, 104, 105, 106, 107)     # not the tests' (tests/test_cell_run.py uses 7)
+SEEDS = (101, 102, 103, 104, 105, 106, 107)     # not the tests' (tests/run/test_cell_run.py uses 7)
 STRESSES_PA = (1e5, 1e6, 5e6, 1e7)
 CELL_FILES = {"packing", "inputs", "logs", "cell.csv", "cell.json", "scene.toml"}
 
@@ -120,7 +120,7 @@ def law_table(cells, seeds, rates) -> list[dict]:
                "top_strain": mean_sd([c["top_strain"] for c in cs]),
                "compaction_kept": mean_sd([kept(c) for c in cs]),
                "engine_wall_s": mean_sd([c["engine_wall_s"] for c in cs]),
-               # per seed, for the tests' bounds (tests/test_cell_run.py) and paired differences between rates
+               # per seed, for the tests' bounds (tests/run/test_cell_run.py) and paired differences between rates
                "per_seed": {str(s): {"phi_at_5e6": phi_at_stress(c["load"], 5e6),
                                      "lateral_ratio_at_1e7": at_stress(c["load"], "lateral_ratio", 1e7),
                                      "compaction_kept": kept(c)} for s, c in zip(seeds, cs)}}

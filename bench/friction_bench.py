@@ -30,6 +30,7 @@ sys.path.insert(0, str(ROOT / "python"))
 sys.path.insert(0, str(ROOT / "bench"))
 
 import tubedem  # noqa: E402
+from harness import kept_once, provenance  # noqa: E402
 from tubedem.analysis.friction import window_table  # noqa: E402
 from tubedem.analysis.friction_error import bootstrap, dominant_part, error_parts, seed_interval  # noqa: E402
 from tubedem.analysis.robustness import analysis_variations  # noqa: E402
@@ -113,10 +114,41 @@ def main() -> int:
                 else:
                     print(f"{label} {p.label}: {p.status} {p.error}", file=sys.stderr)
     wall = time.perf_counter() - t0
+    # the numbers on the stress before the contact stress (LIGGGHTS' stress/atom, the mean flow's rho u^2 counted)
+    before = kept_once(ROOT / "bench" / "friction.json", "before_contact_stress",
+                       lambda old: {"rows": old["rows"], "note": "stress/atom at its default keywords (m v v with "
+                                    "the full velocity), the file before the contact stress"})
     write_json_atomic(ROOT / "bench" / "friction.json",
-                      {"rows": rows, "mu_eff": {"mu_sat": mu_sat, "n": n_exp}, "wall_s": wall}, indent=1, default=str)
-    write_report(rows, (mu_sat, n_exp), wall, args.seeds)
+                      {"rows": rows, "mu_eff": {"mu_sat": mu_sat, "n": n_exp}, "wall_s": wall,
+                       "provenance": provenance(__file__, sys.argv[1:]), "before_contact_stress": before},
+                      indent=1, default=str)
+    write_report(rows, (mu_sat, n_exp), wall, args.seeds, before)
     return 0
+
+
+def before_section(rows, before) -> list[str]:
+    """Per bed, moving and held, the means over seeds of l_fit and K before and on the contact stress."""
+    if not before:
+        return []
+    key = lambda r: (r["bed"], bool(r["held"]))  # noqa: E731
+    old: dict = {}
+    for r in before["rows"]:
+        old.setdefault(key(r), []).append(r)
+    new: dict = {}
+    for r in rows:
+        new.setdefault(key(r), []).append(r)
+    out = ["", "## On the contact stress, against the stress before", "",
+           "Per bed, means over the seeds: this file's numbers, on the contact stress (the virial plus the kinetic "
+           "part about each slice's mean flow), beside the previous file's, on LIGGGHTS' stress/atom at its default "
+           "keywords (the mean flow's rho u^2 counted; the same scenes and seeds).", "",
+           "| bed | piston | l_fit before (mm) | l_fit now (mm) | K before | K now |", "|---|---|---|---|---|---|"]
+    for k, g in new.items():
+        if k not in old:
+            continue
+        m = lambda rs, f: float(np.mean([f(r) for r in rs]))  # noqa: E731
+        out.append(f"| {k[0]} | {'held' if k[1] else 'moving'} | {1e3 * m(old[k], lambda r: r['l_fit']):.3f} | "
+                   f"{1e3 * m(g, lambda r: r['l_fit']):.3f} | {m(old[k], lambda r: r['K']):.4f} | {m(g, lambda r: r['K']):.4f} |")
+    return out
 
 
 def _w(r, k):
@@ -157,7 +189,7 @@ def _summary_line(rows, how) -> str:
             f"{max((r['l_ci'][1] - r['l_ci'][0]) / r['l_fit'] for r in rows):.1%}).")
 
 
-def write_report(rows, mu_eff_fit, wall, seeds) -> None:
+def write_report(rows, mu_eff_fit, wall, seeds, before=None) -> None:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -220,6 +252,7 @@ def write_report(rows, mu_eff_fit, wall, seeds) -> None:
               "| frames held in the fit | 1 | 2 | 4 |", "|---|---|---|---|",
               "| interval width of l_fit over l_fit, mean over the held runs | "
               + " | ".join(f"{np.mean([_w(r, k) for r in held]):.2%}" for k in (1, 2, 4)) + " |", ""]
+    lines += before_section(rows, before)
     (ROOT / "bench" / "FRICTION.md").write_text("\n".join(lines) + "\n")
 
     fig, ax = plt.subplots(figsize=(7, 4))

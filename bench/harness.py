@@ -5,7 +5,8 @@ machine, cores, command); ``mean_sd`` is the mean and seed standard deviation of
 (None when there are none); ``portable`` names a path relative to the repository, never by this
 machine's absolute path.
 
-``reanalyse_runs`` brings a sweep's finished runs to this version's analysis before a bench reads them.
+``reanalyse_runs`` brings a sweep's finished runs to this version's analysis before a bench reads them;
+``kept_once`` carries a value from a bench's previous file (the old value shown once beside the new).
 
 Usage (from a bench script in bench/): ``from harness import ROOT, mean_sd, portable, provenance``
 """
@@ -84,3 +85,14 @@ def reanalyse_runs(run_dirs, echo=print) -> int:
             n += 1
             echo(f"reanalysed {portable(d)}")
     return n
+
+
+def kept_once(old_json: Path, key: str, make):
+    """What a bench shows once beside its new numbers: ``old[key]`` when its previous file already keeps it,
+    else ``make(old)`` from the previous file's own numbers; None without a previous file."""
+    import json
+
+    if not Path(old_json).is_file():
+        return None
+    old = json.loads(Path(old_json).read_text())
+    return old[key] if key in old else make(old)

@@ -32,11 +32,11 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "python"))
 
 import tubedem  # noqa: E402
-from tubedem.study.hugoniot import hugoniot, runs_of_sweep, write_hugoniot  # noqa: E402
+from tubedem.study.hugoniot import fit_line, hugoniot, runs_of_sweep, write_hugoniot  # noqa: E402
 from tubedem.study.law import measure_law, run_points, stress_strain_exponent, write_law  # noqa: E402
 from tubedem.study.sweep import Sweep, plan  # noqa: E402
 from tubedem.io.atomic import write_json_atomic  # noqa: E402
-from harness import reanalyse_runs  # noqa: E402
+from harness import kept_once, reanalyse_runs  # noqa: E402
 
 SPEEDS_M_S = (2.5, 5.0, 7.5, 10.0, 15.0, 20.0)
 
@@ -59,7 +59,7 @@ class Bed:
 
 
 BEDS = {
-    # Us ~ 677 m/s (u/20)^(1/5): the 6-seed mean at 20 m/s of tests/test_wave_run.py's bed, with the sonic-vacuum exponent
+    # Us ~ 677 m/s (u/20)^(1/5): the 6-seed mean at 20 m/s of tests/run/test_wave_run.py's bed, with the sonic-vacuum exponent
     "short": Bed("short", "hugoniot_base.toml", 0.096, lambda u: 677.0 * (u / 20.0) ** 0.2,
                  "about 20,000 glass beads (E = 63 GPa, d = 1 mm), relaxation-packed to phi0 = 0.55 in a 16 mm tube "
                  "96 mm long, frictionless", "HUGONIOT.md"),
@@ -121,6 +121,7 @@ def main() -> int:
     write_hugoniot(h, out, law)
     old_json = ROOT / "bench" / f"hugoniot{bed.suffix}.json"
     h["momentum_residual_before_state_zone"] = before_state_zone(old_json)
+    h["momentum_residual_against_spreading"] = against_spreading(summaries)
     timing = {}
     if not args.time_jobs and old_json.is_file():        # a report run keeps the timing measured before
         timing = {int(k): v for k, v in (json.loads(old_json.read_text()).get("jobs_wall_s") or {}).items()}
@@ -270,13 +271,23 @@ def write_report(bed, h, wall, seeds, failed, timing, structure=(), law_phi0=flo
 def before_state_zone(old_json: Path) -> dict:
     """Per piston speed, the momentum residual as the state behind was read before it moved past the rise
     (from 2 mm off the piston to 2 mm behind the front's half point): the previous bench file's, kept once."""
-    if not old_json.is_file():
-        return {}
-    old = json.loads(old_json.read_text())
-    if "momentum_residual_before_state_zone" in old:
-        return old["momentum_residual_before_state_zone"]
-    return {f"{p['piston_speed_m_s']:g}": [p["momentum_balance_rel_residual"], p["momentum_balance_rel_residual_spread"]]
-            for p in old.get("points", [])}
+    return kept_once(old_json, "momentum_residual_before_state_zone", lambda old: {
+        f"{p['piston_speed_m_s']:g}": [p["momentum_balance_rel_residual"], p["momentum_balance_rel_residual_spread"]]
+        for p in old.get("points", [])}) or {}
+
+
+def against_spreading(summaries: list[dict]) -> dict | None:
+    """Over the runs, the momentum residual (sigma - rho_s phi0 Us up)/sigma against the front's thickness growth
+    over Us: a straight line whose intercept is the residual of a front that does not spread (None without the
+    growth)."""
+    pts = [((s["wave_sigma_zz_behind_pa"] - s["density_kg_m3"] * s["wave_solid_fraction_ahead"] * s["wave_speed_m_s"]
+             * s["wave_particle_velocity_m_s"]) / s["wave_sigma_zz_behind_pa"],
+            s["wave_thickness_growth_m_s"] / s["wave_speed_m_s"]) for s in summaries
+           if s.get("wave_thickness_growth_m_s") is not None and s.get("wave_sigma_zz_behind_pa")]
+    if len(pts) < 4:
+        return None
+    res, grow = zip(*pts)
+    return {**fit_line(grow, res), "correlation": float(np.corrcoef(grow, res)[0, 1])}
 
 
 def steadiness_section(h: dict) -> list[str]:
@@ -309,6 +320,12 @@ def steadiness_section(h: dict) -> list[str]:
                    + (f"{b[0]:+.3f} +- {b[1]:.3f}" if b else "-")
                    + f" | {ms(p, 'up_over_piston', '.3f')} | {ms(p, 'thickness_growth_over_us', '+.3f')} | "
                    f"{r:+.3f} +- {p['stress_over_momentum_rate_spread']:.3f} |")
+    f = h.get("momentum_residual_against_spreading")
+    if f:
+        out += ["", f"Over the {f['points']} runs, the momentum residual against the thickness growth over Us: slope "
+                    f"{f['slope']:+.3f} [95% {f['slope_ci95'][0]:+.3f}, {f['slope_ci95'][1]:+.3f}], correlation "
+                    f"{f['correlation']:+.2f}; a front that does not spread has the intercept, {f['intercept']:+.4f} "
+                    f"[95% {f['intercept_ci95'][0]:+.4f}, {f['intercept_ci95'][1]:+.4f}]."]
     return out
 
 

@@ -31,6 +31,7 @@ import tubedem  # noqa: E402
 from tubedem.analysis.friction_error import bootstrap, dominant_part, error_parts, window_table  # noqa: E402
 from tubedem.study.sweep import Sweep, plan  # noqa: E402
 from tubedem.io.atomic import write_json_atomic  # noqa: E402
+from harness import kept_once, provenance  # noqa: E402
 
 BASE = ROOT / "bench" / "scenes" / "mobilisation_base.toml"
 FAMILIES = {          # label -> grid of one (or two) keys around the base bed
@@ -98,12 +99,48 @@ def main() -> int:
             else:
                 print(f"{label} {p.label}: {p.status} {p.error}", file=sys.stderr)
     wall = time.perf_counter() - t0
-    write_json_atomic(ROOT / "bench" / "mobilisation.json", {"rows": rows, "wall_s": wall}, indent=1)
-    write_report(rows, wall, args.seeds, args.hold)
+    # the numbers on the stress before the contact stress (LIGGGHTS' stress/atom, the mean flow's rho u^2 counted)
+    before = kept_once(ROOT / "bench" / "mobilisation.json", "before_contact_stress",
+                       lambda old: {"rows": old["rows"], "note": "stress/atom at its default keywords (m v v with "
+                                    "the full velocity), the file before the contact stress"})
+    write_json_atomic(ROOT / "bench" / "mobilisation.json", {"rows": rows, "wall_s": wall, "provenance": provenance(
+        __file__, sys.argv[1:]), "before_contact_stress": before}, indent=1)
+    write_report(rows, wall, args.seeds, args.hold, before)
     return 0
 
 
-def write_report(rows: list[dict], wall: float, seeds: int, hold: int) -> None:
+def by_point(rows: list[dict]) -> dict:
+    """Rows grouped by point: (family, mu_w, mu_p, D/d, section) -> the point's runs."""
+    groups: dict = {}
+    for r in rows:
+        groups.setdefault((r["family"], r["mu_w"], r["mu_p"], round(r["D_over_d"]), r["section"]), []).append(r)
+    return groups
+
+
+def before_section(rows: list[dict], before: dict | None) -> list[str]:
+    """Per point, the means over seeds of K, mu_mob/mu_w and l_fit/l_theory - 1 before and on the contact stress."""
+    if not before:
+        return []
+    old = by_point(before["rows"])
+    out = ["", "## On the contact stress, against the stress before", "",
+           "Per point, means over the seeds: this file's numbers, on the contact stress (the virial plus the kinetic "
+           "part about each slice's mean flow), beside the previous file's, on LIGGGHTS' stress/atom at its default "
+           "keywords (the mean flow's rho u^2 counted; the same scenes and seeds).", "",
+           "| family | mu_w | D/d | section | K before | K now | mu_mob/mu_w before | now | l_fit/l_theory - 1 before | now |",
+           "|---|---|---|---|---|---|---|---|---|---|"]
+    for key, g in by_point(rows).items():
+        if key not in old:
+            continue
+        m = lambda rs, f: float(np.mean([f(r) for r in rs]))  # noqa: E731
+        k0, k1 = m(old[key], lambda r: r["K"]), m(g, lambda r: r["K"])
+        r0, r1 = m(old[key], lambda r: r["mu_mob"] / r["mu_w"]), m(g, lambda r: r["mu_mob"] / r["mu_w"])
+        e0, e1 = m(old[key], lambda r: r["l_fit"] / r["l_theory"] - 1), m(g, lambda r: r["l_fit"] / r["l_theory"] - 1)
+        out.append(f"| {key[0]} | {key[1]:g} | {key[3]} | {key[4]} | {k0:.4f} | {k1:.4f} | {r0:.4f} | {r1:.4f} | "
+                   f"{e0:+.4f} | {e1:+.4f} |")
+    return out
+
+
+def write_report(rows: list[dict], wall: float, seeds: int, hold: int, before: dict | None = None) -> None:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -136,10 +173,7 @@ def write_report(rows: list[dict], wall: float, seeds: int, hold: int) -> None:
     lines += ["", "## Per point, over seeds", "",
               "| family | mu_w | mu_p | D/d | section | runs | mu_mob/mu_w (mean +- sd) | l_fit/l_theory - 1 (mean +- sd) |",
               "|---|---|---|---|---|---|---|---|"]
-    groups: dict = {}
-    for r in rows:
-        groups.setdefault((r["family"], r["mu_w"], r["mu_p"], round(r["D_over_d"]), r["section"]), []).append(r)
-    for (family, mu_w, mu_p, dd, section), g in groups.items():
+    for (family, mu_w, mu_p, dd, section), g in by_point(rows).items():
         ratio = np.array([r["mu_mob"] / r["mu_w"] for r in g])
         err = np.array([r["l_fit"] / r["l_theory"] - 1 for r in g])
         sd = (lambda a: a.std(ddof=1) if a.size > 1 else 0.0)
@@ -153,6 +187,7 @@ def write_report(rows: list[dict], wall: float, seeds: int, hold: int) -> None:
               "", f"With mu_eff in place of mu_w, delta/(mu_eff K) lies inside the 95% interval of the fitted friction "
               f"length in {covered} of {len(fam)} runs of that family (against {covered_w} of {len(fam)} for "
               f"delta/(mu_w K)).", ""]
+    lines += before_section(rows, before)
     (ROOT / "bench" / "MOBILISATION.md").write_text("\n".join(lines) + "\n")
     fig, ax = plt.subplots(figsize=(6, 4))
     for label in FAMILIES:

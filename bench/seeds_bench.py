@@ -1,9 +1,8 @@
 #!/usr/bin/env python3
 """Where the tests' bounds come from: 6 packing seeds of each engine test's scene, and of the demo.
 
-The scenes are the tests' own (tests/conftest.py SMALL_SCENE, the same held for 3 frames,
-tests/test_friction_run.py JANSSEN_SCENE, tests/test_wave_run.py SHOCK_SCENE, and that shock bed at
-phi0 = 0.46), each run for --seeds seeds (15486863 + 1000 k, not the tests' own 15485863) through the sweep machinery, finished
+The scenes are the tests' own (tests/helpers: SMALL_SCENE, the same held for 3 frames, and
+helpers.scenes' JANSSEN_SCENE, SHOCK_SCENE and that shock bed at phi0 = 0.46), each run for --seeds seeds (15486863 + 1000 k, not the tests' own 15485863) through the sweep machinery, finished
 runs reused. Per scene: mean, standard deviation and range of the quantities the tests bound, and
 the wave jump conditions in both forms (docs/theory.md 2.4). Writes bench/SEEDS.md and bench/seeds.json.
 
@@ -22,11 +21,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "python"))
 sys.path.insert(0, str(ROOT / "tests"))
 
-from conftest import SMALL_SCENE  # noqa: E402
-from test_friction_run import JANSSEN_SCENE  # noqa: E402
-from test_regime_run import _scene as regime_scene  # noqa: E402
-from test_unload_run import UNLOAD_SCENE  # noqa: E402
-from test_wave_run import SHOCK_SCENE  # noqa: E402
+from helpers import SMALL_SCENE  # noqa: E402
+from helpers.scenes import JANSSEN_SCENE, SHOCK_SCENE, UNLOAD_SCENE, regime_scene  # noqa: E402
 from tubedem.study.sweep import Sweep, plan  # noqa: E402
 from harness import reanalyse_runs  # noqa: E402
 from tubedem.io.atomic import write_json_atomic  # noqa: E402
@@ -37,9 +33,9 @@ SCENES = {
     "held": SMALL_SCENE.replace("target_stress_pa = 1.0e6\n", "target_stress_pa = 1.0e6\nhold_frames = 5\n")
                        .replace("fit_frames = 2", "fit_frames = 5").replace('name = "small"', 'name = "small_held"'),
     "janssen": JANSSEN_SCENE,
-    # the small scene's piston stage on LAMMPS, from the same LIGGGHTS packing (tests/test_lammps_run.py)
+    # the small scene's piston stage on LAMMPS, from the same LIGGGHTS packing (tests/engines/test_lammps_run.py)
     "moving_lammps": SMALL_SCENE + '\n[numerics]\nengine = "lammps"\n',
-    "unload": UNLOAD_SCENE,                 # tests/test_unload_run.py: pressed to 5 MPa and unloaded
+    "unload": UNLOAD_SCENE,                 # tests/run/test_unload_run.py: pressed to 5 MPa and unloaded
     "shock": SHOCK_SCENE,
     "shock_loose": SHOCK_SCENE.replace("solid_fraction = 0.55", "solid_fraction = 0.45")
                               .replace("stroke_m = 0.0008      # the front reaches the end plate after about 0.9 mm",
@@ -152,7 +148,7 @@ def main() -> int:
             if k in old:
                 report[k] = {**old[k], "kept_from_an_earlier_run": True}
         return write(report, args.seeds)
-    # the analysis variations on the Janssen bed (tests/test_friction_run.py): the largest move of each quantity
+    # the analysis variations on the Janssen bed (tests/run/test_friction_run.py): the largest move of each quantity
     import tubedem
     from tubedem.analysis.robustness import analysis_variations
 
@@ -168,7 +164,7 @@ def main() -> int:
             moves.setdefault(q, []).append(v)
     report["janssen_analysis_variations"] = {"runs": len(moves.get("K", [])),
                                              **{f"largest_move_over_half_width_{q}": stats(v) for q, v in moves.items()}}
-    # held against moving, seed by seed (tests/test_run.py's hold test)
+    # held against moving, seed by seed (tests/run/test_run.py's hold test)
     paired = paired_summaries(Path(args.out), ("moving", "held"), args.seeds)
     pairs = list(paired.values())
     report["held_against_moving"] = {
@@ -180,7 +176,7 @@ def main() -> int:
 
 
 def regime_measure(out: Path, seeds: int, jobs: int) -> dict:
-    """tests/test_regime_run.py's preloaded bed at 1 and 16 m/s and its law run, per seed, each held against the
+    """tests/run/test_regime_run.py's preloaded bed at 1 and 16 m/s and its law run, per seed, each held against the
     continuum calibrated on it (tubedem.study.regime): what that test bounds."""
     import tubedem
     from tubedem.study.law import measure_law, write_law
@@ -222,7 +218,7 @@ def regime_measure(out: Path, seeds: int, jobs: int) -> dict:
 
 
 def unload_measure(run_dirs) -> dict:
-    """What tests/test_unload_run.py bounds, per run: the share of the piston's work the bed gives back on the way
+    """What tests/run/test_unload_run.py bounds, per run: the share of the piston's work the bed gives back on the way
     out, the elastic energy it held at the turn over that work, the share left at the end, the compaction kept
     (the law's unloading branch) and the frames written after the turn."""
     import csv
@@ -260,7 +256,7 @@ def paired_summaries(out: Path, names: tuple[str, str], seeds: int) -> dict[int,
 
 
 def lammps_pairs(out: Path, seeds: int) -> dict:
-    """LAMMPS over LIGGGHTS - 1, seed by seed, on the same packing.data (tests/test_lammps_run.py)."""
+    """LAMMPS over LIGGGHTS - 1, seed by seed, on the same packing.data (tests/engines/test_lammps_run.py)."""
     pairs = paired_summaries(out, ("moving", "moving_lammps"), seeds)
     keys = ("piston_stress_final_pa", "mu_mobilised", "K", "friction_length_fit_m")
     return {"runs": len(pairs), "seeds": sorted(pairs),

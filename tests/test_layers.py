@@ -10,7 +10,9 @@ from pathlib import Path
 
 import pytest
 
-PKG = Path(__file__).resolve().parents[1] / "python" / "tubedem"
+from helpers import ROOT
+
+PKG = ROOT / "python" / "tubedem"
 LAYERS = [
     {"tubedem", "tubedem.errors", "tubedem.geometry", "tubedem.slabs", "tubedem.timestep", "tubedem.io"},
     {"tubedem.theory", "tubedem.packing"},

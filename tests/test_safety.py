@@ -17,8 +17,8 @@ from pathlib import Path
 
 import pytest
 
-from conftest import ROOT, SMALL_SCENE, run_cli
-from runprocs import engine_pid, read_only_bind, run_processes, start_cli, tmpfs, tree, wait_until
+from helpers import ROOT, SMALL_SCENE, run_cli
+from helpers.runprocs import engine_pid, read_only_bind, run_processes, start_cli, tmpfs, tree, wait_until
 from tubedem.cli.main import main
 from tubedem.errors import EXIT_STATUS
 

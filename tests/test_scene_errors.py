@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import pytest
 
-from conftest import SMALL_SCENE, run_cli
+from helpers import SMALL_SCENE, run_cli
 from tubedem import scene as scene_mod
 
 
@@ -77,7 +77,7 @@ def test_defaults_filled_and_units_in_schema():
 
 
 def test_the_scene_keys_page_lists_every_scene_key():
-    from conftest import ROOT
+    from helpers import ROOT
     assert scene_mod.schema_markdown() in (ROOT / "docs" / "scene.md").read_text(), \
         "docs/scene.md is stale: regenerate its table from `tubedem schema`"
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from conftest import SMALL_SCENE
+from helpers import SMALL_SCENE
 from test_scene_errors import _edit
 
 from tubedem.cli import main

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import ROOT, SMALL_SCENE
+from helpers import ROOT, SMALL_SCENE
 from tubedem.engines.includes import include_files
 
 # the smallest bed of the suite's scenes that still presses to its target: 270 grains, 8 frames

@@ -9,7 +9,7 @@ import tomllib
 import numpy as np
 import pytest
 
-from conftest import SMALL_SCENE
+from helpers import SMALL_SCENE
 from tubedem.io.dumps import iter_dumps
 from tubedem.engines.liggghts import Liggghts, Stage
 from tubedem.geometry import CircularSection, PistonMotion

@@ -8,7 +8,7 @@ import json
 
 import pytest
 
-from conftest import assert_documented, run_cli
+from helpers import assert_documented, run_cli
 
 pytestmark = pytest.mark.liggghts
 

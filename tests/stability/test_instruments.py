@@ -13,7 +13,7 @@ import json
 
 import pytest
 
-from conftest import run_cli
+from helpers import run_cli
 from stability.test_hard_cases import merged, toml
 from tubedem.run.measure import Measurements
 from tubedem.run.pipeline import Run

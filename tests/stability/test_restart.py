@@ -1,6 +1,6 @@
 """A killed piston stage, resumed from its newest restart file, gives the profiles of an
 uninterrupted run within the run-to-run spread: the 99% prediction interval's half-width of the
-small scene's seeds (bench/seeds.json 'moving', six seeds other than the test's; tests/seedbounds.py)."""
+small scene's seeds (bench/seeds.json 'moving', six seeds other than the test's; tests/helpers/seedbounds.py)."""
 from __future__ import annotations
 
 import json
@@ -12,9 +12,9 @@ import time
 
 import pytest
 
-from conftest import ROOT, SMALL_SCENE, run_cli
-from runprocs import run_processes, wait_until
-from seedbounds import bounds
+from helpers import ROOT, SMALL_SCENE, run_cli
+from helpers.runprocs import run_processes, wait_until
+from helpers.seedbounds import bounds
 from tubedem.io.logs import read_log
 
 pytestmark = [pytest.mark.liggghts, pytest.mark.slow]

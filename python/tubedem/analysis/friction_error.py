@@ -89,7 +89,7 @@ def bootstrap(table: WindowTable, *, delta_m: float, mu_w: float, replicates: in
     adjacent frames together. By default the slice block is the larger of twice the correlation length
     of the residuals (:func:`correlation_length`; force chains span a few grains) and the square root of
     the number of slices. Measured on synthetic beds of 35 slices with AR(1) noise of 15% (100
-    realisations each, tests/test_friction_error.py): coverage of the 95% interval 95% for uncorrelated
+    realisations each, tests/analysis/test_friction_error.py): coverage of the 95% interval 95% for uncorrelated
     noise, 94% for a correlation length of 4 slices (fixed blocks of 2-4 slices gave 85-87% there), and
     83% for 9 slices, a quarter of the window, where the window holds only about four independent
     samples. The intervals of K and mu_mob cover less well (82% at 4 slices, 85% for the median

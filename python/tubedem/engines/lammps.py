@@ -5,7 +5,7 @@ the LIGGGHTS stage (render.py), so that every analysis reads either engine's run
 contact law is mapped so that both integrate the same physics (docs/theory.md, section 2.7):
 ``pair_style granular`` with ``hertz/material E e nu`` (E* = E / (2 (1 - nu^2)) between grains and
 against a wall of the same material, as LIGGGHTS' ``model hertz``), ``damping
-coeff_restitution`` (LIGGGHTS' restitution damping; tests/test_contact_law.py), and for friction
+coeff_restitution`` (LIGGGHTS' restitution damping; tests/engines/test_contact_law.py), and for friction
 ``tangential mindlin NULL x_t mu`` with k_t = 8 G* a and a tangential damping x_t = sqrt(S_t/S_n)
 = sqrt(2 (1 - nu)/(2 - nu)) times the normal one, as LIGGGHTS' ``tangential history``; with the
 friction effect off, no tangential force, as LIGGGHTS' ``tangential no_history`` at mu = 0. The

@@ -1,0 +1,125 @@
+"""The piston stage rendered for LAMMPS (tubedem.engines.lammps): the contact law mapped onto
+LIGGGHTS' (docs/theory.md 2.7), the thermo and dump columns under LIGGGHTS' names so that every
+analysis reads either engine, only the effects a scene calls for, refusals of what LAMMPS does not
+render (one line, exit 2, before anything runs), and no scene text becoming a command."""
+from __future__ import annotations
+
+import math
+import tomllib
+
+import pytest
+
+from helpers import SMALL_SCENE, run_cli
+from helpers.lmpscript import Script
+from test_render_injection import HOSTILE, STRING_KEYS, _commands
+from tubedem.engines.lammps import lammps_values, render_piston, tangential_damping_ratio
+from tubedem.engines.render import render_stage
+from tubedem.engines.stages import nominal_values
+from tubedem.errors import SceneError, UserInputError
+from tubedem.scene import from_dict
+
+
+def scene(**edits):
+    data = tomllib.loads(SMALL_SCENE)
+    data.setdefault("numerics", {})["engine"] = "lammps"
+    for path, value in edits.items():
+        section, key = path.split("__")
+        data.setdefault(section, {})[key] = value
+    return from_dict(data)
+
+
+def values(sc):
+    return lammps_values(nominal_values(sc)["piston"], sc, 0.0005, 0.02)
+
+
+def lammps(sc) -> Script:
+    return Script(render_piston(sc, values(sc)))
+
+
+def test_the_contact_law_is_liggghts_hertz_with_its_damping_and_friction():
+    s = lammps(scene())
+    (pc,) = s.named("pair_coeff")
+    assert s.pair_style() == ["pair_style", "granular"]
+    e, nu = 6.3e9, 0.22
+    assert pc[3:7] == ["hertz/material", repr(e), "0.5", repr(nu)]
+    # tangential: Mindlin k_t = 8 G* a (NULL), damping sqrt(S_t/S_n) of the normal one, mu_p
+    i = pc.index("tangential")
+    assert pc[i + 1:i + 5] == ["mindlin", "NULL", repr(tangential_damping_ratio(nu)), "0.5"]
+    # sqrt(8 G*/(2 E*)) with E* = E/(2(1 - nu^2)), G* = G/(2(2 - nu)), G = E/(2(1 + nu))
+    e_star, g_star = e / (2 * (1 - nu**2)), e / (2 * (1 + nu)) / (2 * (2 - nu))
+    assert tangential_damping_ratio(nu) == pytest.approx(math.sqrt(8 * g_star / (2 * e_star)), rel=1e-12)
+    assert pc[-2:] == ["damping", "coeff_restitution"]
+    tube, bottom = s.fix("tube"), s.fix("bottom")
+    assert tube[3:6] == ["wall/gran", "granular", "hertz/material"] and "zcylinder" in tube and "contacts" in tube
+    assert tube[tube.index("mindlin") + 3] == "0.3"                      # mu_w
+    assert bottom[bottom.index("tangential") + 1] == "linear_nohistory"  # a frictionless plate
+    # the piston: a plane region moved by its displacement, its normal into the bed
+    (region,) = s.named("region")
+    assert region[2:9] == ["plane", "0.0", "0.0", "0.02", "0.0", "0.0", "-1.0"] and "move" in region
+    assert s.fix("pistonwall")[3] == "wall/gran/region"
+    # per-atom stress without the walls, as LIGGGHTS'
+    # the contact virial alone (no ke): the kinetic part is formed about the slice's mean flow in Python
+    assert [c for c in s.named("compute") if c[1] == "virial"][0][3:] == ["stress/atom", "NULL", "pair"]
+
+
+def test_frictionless_and_elastic_contacts_have_no_tangential_force_and_no_damping():
+    s = lammps(scene(friction__particle=0.0, friction__tube_wall=0.0, material__restitution=1.0,
+                     output__friction_length_fit=False))
+    for cmd in (s.named("pair_coeff")[0], s.fix("tube"), s.fix("bottom"), s.fix("pistonwall")):
+        i = cmd.index("tangential")
+        assert cmd[i + 1:i + 4] == ["linear_nohistory", "0.0", "0.0"]
+        assert cmd[cmd.index("hertz/material") + 2] == "1.0"            # e = 1: coeff_restitution damps nothing
+
+
+def test_both_engines_write_the_same_thermo_and_dump_columns():
+    sc = scene()
+    lig = Script(render_stage(sc, "piston", nominal_values(sc)["piston"]))
+    lmp = lammps(sc)
+    strip = [t[2:] if t.startswith("v_") else t for t in lmp.named("thermo_style")[0][2:]]
+    assert strip == [t[2:] if t.startswith("v_") else t for t in lig.named("thermo_style")[0][2:]]
+    cols = lmp.dump_columns()
+    modify = lmp.named("dump_modify")[0]
+    names = dict(zip(modify[modify.index("colname") + 1::3], modify[modify.index("colname") + 2::3]))
+    assert [names.get(c, c) for c in cols] == lig.dump_columns()
+
+
+def test_only_the_effects_a_scene_calls_for():
+    s = lammps(scene(output__stability_checks=False, output__friction_length_fit=False,
+                     output__wall_stress_profiles=False, output__stress_profiles=False))
+    assert not [c for c in s.named("compute") if c[1] in ("stress", "ke_t", "end_force")]
+    assert s.named("thermo_style")[0][2:] == ["step", "atoms", "ke", "v_F_pist"]
+
+
+@pytest.mark.parametrize("edit, key", [
+    ({"physics__cohesion_energy_density_j_m3": 1e3}, "cohesion"),
+    ({"output__wall_heating": True}, "wall_heating"),
+    ({"piston__hold_frames": 2}, "piston.hold_frames"),
+    ({"output__dump_format": "binary"}, "output.dump_format"),
+    ({"output__restart_every_frames": 5}, "restart_files"),
+])
+def test_what_lammps_does_not_render_is_refused(edit, key):
+    with pytest.raises(SceneError, match=key):
+        render_piston(scene(**edit), values(scene()))
+
+
+def test_the_command_line_refuses_it_in_one_line_before_anything_runs(tmp_path):
+    text = SMALL_SCENE + '\n[numerics]\nengine = "lammps"\n'
+    path = tmp_path / "s.toml"
+    path.write_text(text.replace("[output]", "[output]\nwall_heating = true"))
+    proc = run_cli("run", path, "--out", tmp_path / "run")
+    assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1 and "wall_heating" in proc.stderr
+    assert not (tmp_path / "run").exists()
+
+
+@pytest.mark.parametrize("key", STRING_KEYS)
+def test_hostile_strings_add_no_lammps_command(key):
+    benign = scene()
+    for text in HOSTILE:
+        hostile = scene()
+        hostile.values[key] = text
+        try:
+            script = render_piston(hostile, values(benign))
+        except (UserInputError, ValueError, KeyError):
+            continue
+        assert "PWNED" not in "\n".join(_commands(script))
+        assert _commands(script) == _commands(render_piston(benign, values(benign))), key

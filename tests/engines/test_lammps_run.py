@@ -1,0 +1,44 @@
+"""The small scene's piston stage on LAMMPS (numerics.engine = 'lammps') against LIGGGHTS on the
+same bed. The packing stages are LIGGGHTS' for both, so each seed's packing.data is the same file. The
+bounds are read from bench/seeds.json (bench/seeds_bench.py, lammps_against_liggghts and moving_lammps:
+six seeds other than the test's, LAMMPS over LIGGGHTS - 1 seed by seed, their 99% prediction interval,
+tests/helpers/seedbounds.py): the engines agree
+on average, and a seed's pair scatters as two chaotic trajectories of a 6 d bed do. This is the spread of
+the pair, not a claim of agreement within 5%: a 6 d bed does not resolve that (bench/ENGINES.md)."""
+from __future__ import annotations
+
+import hashlib
+import json
+
+import pytest
+
+from helpers import run_scene
+from helpers.seedbounds import all_positive, bounds
+
+pytestmark = [pytest.mark.liggghts, pytest.mark.lammps, pytest.mark.slow]
+
+
+def _sha(path):
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def test_lammps_presses_the_same_bed_to_the_same_physics(small_run, small_scene_file, tmp_path):
+    out, a, _ = small_run
+    run = run_scene(small_scene_file.read_text() + '\n[numerics]\nengine = "lammps"\n', tmp_path, "small_lammps")
+    b = json.loads((run / "summary.json").read_text())
+    assert b["piston_engine"] == "lammps" and b["piston_engine_version"] and a["piston_engine"] == "liggghts"
+    assert _sha(run / "packing" / "packing.data") == _sha(out / "packing" / "packing.data")
+    # the budgets close on LAMMPS' piston power and wall forces (the energy residual is 0 by construction in a
+    # dissipative run: only its momentum counterpart is a check)
+    assert b["stable"]
+    assert b["stability"]["momentum_residual_max"] < bounds("moving_lammps", "_momentum_residual_max")[1]
+    # the target load is reached in the same block of thermo steps, or the next (every seed: within one)
+    every = int(run.joinpath("inputs", "in.piston").read_text().split("thermo_every")[1].split()[1])
+    assert abs(b["steps"]["piston"] - a["steps"]["piston"]) <= 2 * every
+
+    for key in ("piston_stress_final_pa", "mu_mobilised", "K", "friction_length_fit_m"):
+        lo, hi = bounds("lammps_against_liggghts", f"{key}_rel_diff")
+        assert lo < b[key] / a[key] - 1.0 < hi, key
+    # and LAMMPS' own friction-length error, positive at every seed as LIGGGHTS' is
+    assert all_positive("moving_lammps", "friction_length_rel_error")
+    assert 0.0 < b["friction_length_rel_error"] < bounds("moving_lammps", "friction_length_rel_error")[1]

@@ -1,0 +1,76 @@
+"""Hill & Kapila's two regimes on a small preloaded DEM bed with wall friction (891 glass grains, 6 mm
+tube, 30 mm, pressed to 0.1 MPa by the [preload] stage, mu_w = 0.3), each run held against the
+continuum calibrated on it (tubedem theory predict, tubedem.study.regime). Below the critical piston
+speed (1 m/s, M_p = 0.0025) the leading shock loses its strength: the continuum's front runs at the
+sound speed and decays as e^(-t~/2), and the DEM's front decays and runs below it. Above it (16 m/s,
+M_p = 0.04) the DEM keeps a finite leading shock: its front is supersonic. Bounds read from bench/seeds.json
+('regime': six seeds other than the test's, 15486863 + 1000 k, each with its own law run; bench/seeds_bench.py),
+their 99% prediction interval (tests/helpers/seedbounds.py), one-sided where the physics is (the sound speed)."""
+from __future__ import annotations
+
+import pytest
+
+from helpers import run_scene
+from helpers.scenes import regime_scene as _scene
+from helpers.seedbounds import bounds
+
+pytestmark = [pytest.mark.liggghts, pytest.mark.slow]
+
+@pytest.fixture(scope="module")
+def regimes(tmp_path_factory):
+    import tubedem
+    from tubedem.study.law import measure_law, write_law
+    from tubedem.study.rate_law import read_law_table
+    from tubedem.study.predict import calibrate, predict
+    from tubedem.study.regime import run_regime
+
+    root = tmp_path_factory.mktemp("regime")
+    (root / "law").mkdir()
+    law_run = tubedem.open_run(run_scene(_scene(0.5, law=True), root / "law", "law"))
+    table = read_law_table(write_law(measure_law([law_run]), root / "law.json"))
+    out = {}
+    for u in (1.0, 16.0):
+        (root / f"u{u:g}").mkdir()
+        run = tubedem.open_run(run_scene(_scene(u), root / f"u{u:g}", f"u{u:g}"))
+        cal, law = calibrate(run.summary, run.profiles, table)
+        out[u] = (run.summary, run_regime(predict(run.summary, run.profiles, cal, law), run.profiles, run.summary)[0])
+    return out
+
+
+def test_the_bed_is_pressed_to_its_preload(regimes):
+    s, _ = regimes[1.0]
+    assert s["stability"]["stable"], s["stability"]["violations"]
+    # the servo holds the block-averaged force; the bed still creeps
+    lo, hi = bounds("regime", "preload_stress_pa")
+    assert lo <= s["preload_stress_pa"] <= hi
+    assert s["phi0"] > s["phi0_before_preload"]
+    assert s["preload_face_overlap_over_radius"] > 0.0            # the piston starts on the pressed face
+
+
+def test_below_the_critical_speed_the_leading_shock_loses_its_strength(regimes):
+    _, r = regimes[1.0]
+    # continuum: the front runs at the sound speed of the bed ahead, and decays as e^(-t~/2) (docs/theory.md 1.7)
+    lo, hi = bounds("regime", "mach_lead_continuum_u1")
+    assert lo <= r.mach_lead_continuum <= hi
+    lo, hi = bounds("regime", "decay_rate_continuum_u1")
+    assert lo <= r.decay_rate_continuum <= hi
+    # DEM: its front decays too and runs below the sound speed: no shock is left, its rise spreads as it goes
+    assert max(0.0, bounds("regime", "decay_rate_dem_u1")[0]) < r.decay_rate_dem
+    lo, hi = bounds("regime", "mach_lead_dem_u1")
+    assert lo <= r.mach_lead_dem <= min(hi, 1.0)
+
+
+def test_above_the_critical_speed_the_dem_keeps_a_finite_leading_shock(regimes):
+    s, r = regimes[16.0]
+    assert s["stability"]["stable"], s["stability"]["violations"]
+    # a supersonic front is a shock of finite strength, on both sides
+    assert r.mach_lead_dem >= max(1.0, bounds("regime", "mach_lead_dem_u16")[0])
+    assert r.mach_lead_continuum >= max(1.0, bounds("regime", "mach_lead_continuum_u16")[0])
+    # carrying megapascals over its last frames: more than the slow run's decayed front carries at any seed's
+    # bound (a tenth of a megapascal); the seeds' own interval reaches below zero (sd 26% of the mean), so it
+    # bounds the amplitude from above only
+    slow_hi = bounds("regime", "amplitude_late_dem_pa_u1")[1]
+    assert max(slow_hi, bounds("regime", "amplitude_late_dem_pa_u16")[0]) < r.amplitude_late_dem_pa
+    assert r.amplitude_late_dem_pa < bounds("regime", "amplitude_late_dem_pa_u16")[1]
+    lo, _ = bounds("regime", "amplitude_late_dem_pa_u1")
+    assert max(lo, 0.0) < regimes[1.0][1].amplitude_late_dem_pa <= slow_hi
