@@ -308,9 +308,10 @@ def steadiness_section(h: dict) -> list[str]:
            "one 10-90% thickness behind the front's half point), and before that change (to 2 mm behind the half point, "
            "where a thick front's upper rise was read as the state); up over the piston speed (1 when the compacted bed "
            "moves with the piston); the growth of the front's 10-90% thickness over Us (0 for a steady front); and "
-           "sigma_zz in the slices 2-4 mm off the piston over the stress the bed's momentum rate puts on the piston face "
-           "(-dP/dt / A from the slices' velocities, plus the walls' hold; tubedem.analysis.waves.stress_over_momentum_rate), "
-           "minus 1: this one needs no steady wave, and tests the contact stress against Newton's law.", "",
+           "the momentum balance of the bed below a plane 2 slices ahead of the piston: the impulse of the contact "
+           "stress plus the mean flow's flux rho u^2 across the plane over the momentum the bed below it gains (from "
+           "the slices' velocities; tubedem.analysis.waves.stress_over_momentum_rate), minus 1. This one needs no "
+           "steady wave: it tests the contact stress against Newton's law.", "",
            "| piston (m/s) | momentum residual | before | up / piston | thickness growth / Us | stress / momentum rate - 1 |",
            "|---|---|---|---|---|---|"]
     for p in pts:

@@ -158,29 +158,39 @@ def test_the_thickness_growth_of_a_spreading_front():
     assert r.thickness_growth_m_s == pytest.approx(0.8 * 12.0, rel=0.1)
 
 
-def test_the_stress_over_momentum_rate_is_one_for_newton_and_two_for_a_doubled_stress():
-    """A bed whose every slice behind the front moves at UP and whose front advances at US gains momentum at
-    rho_s phi0 Us up A: the piston face carries that stress, so a sigma_zz of rho_s phi0 Us up next to the
-    piston gives 1, twice it gives 2. A wall holding the bed with shear tau over the loaded length adds
-    tau P L to the face's force."""
+def test_the_stress_over_momentum_rate_is_one_for_newton_and_wrong_for_a_wrong_stress():
+    """A steady wave: every slice carries the contact stress rho_s phi0 Us u (the jump condition holds at
+    every point of a steady profile) and the mean flow's flux rho_s phi u^2. The momentum the bed below a
+    plane gains is what both carry across it: ratio 1. The mean flow counted twice (LIGGGHTS' default
+    stress/atom plus the flux) reads 1 + up/(Us - up) = 1.14, a doubled contact stress 1.875, and a wall
+    shear tau that the stress does not carry lowers it to the share of the momentum the plane brings."""
     from tubedem.analysis.waves import stress_over_momentum_rate
 
     res, z_p, phi1 = synthetic(n_frames=40, width=0.002, ramp=True)
     edges = np.asarray(res.edges_m)
     below = np.clip((z_p[:, None] - edges[None, :-1]) / DZ, 0.0, 1.0)          # share of a slice under the piston
     res["solid_fraction"] = res["solid_fraction"] * below                      # no grains above the piston face
+    u = -res["vz_m_s"]
+    contact = RHO * PHI0 * US * u
+    flux = RHO * res["solid_fraction"] * u ** 2
     tr = WaveTracker(res, z_p, LID, exclude_m=2 * DZ).run()
-    sigma = RHO * PHI0 * US * UP
     area, perimeter = 7.85e-5, 0.0314
     kw = dict(density_kg_m3=RHO, area_m2=area, perimeter_m=perimeter, exclude_m=2 * DZ)
-    res["sigma_zz_pa"] = np.full_like(res["pressure_pa"], sigma)
-    assert stress_over_momentum_rate(res, z_p, tr.results.used, **kw) == pytest.approx(1.0, rel=0.02)
-    res["sigma_zz_pa"] = 2 * res["sigma_zz_pa"]
-    assert stress_over_momentum_rate(res, z_p, tr.results.used, **kw) == pytest.approx(2.0, rel=0.02)
-    res["sigma_zz_pa"] = res["sigma_zz_pa"] / 2
-    res["wall_shear_pa"] = np.where(res["pressure_pa"] > 0, sigma * area / perimeter / 0.01, 0.0)   # tau P dz summed
-    loaded = np.sum(res["pressure_pa"] > 0, axis=1) * DZ                                           # loaded length
-    k = np.nonzero(tr.results.used)[0]
-    t = np.asarray(res.times)[k]
-    expected = (t[-1] - t[0]) / np.trapezoid(1.0 + loaded[k] / 0.01, t)      # the mean stress over the mean face stress
-    assert stress_over_momentum_rate(res, z_p, tr.results.used, **kw) == pytest.approx(expected, rel=0.05)
+
+    def ratio(sigma, shear=None):
+        res["sigma_zz_pa"], res["mean_flow_flux_pa"] = sigma, flux
+        if shear is not None:
+            res["wall_shear_pa"] = shear
+        return stress_over_momentum_rate(res, z_p, tr.results.used, **kw)
+
+    assert ratio(contact) == pytest.approx(1.0, rel=0.02)
+    assert ratio(contact + flux) == pytest.approx(1.0 + UP / (US - UP), rel=0.02)
+    assert ratio(2 * contact) == pytest.approx((2 + UP / (US - UP)) / (1 + UP / (US - UP)), rel=0.02)
+    # a wall shear of 1% of the stress per slice over the moving bed: F_wall = tau P L over the plane's share
+    tau = 0.01 * RHO * PHI0 * US * UP
+    shear = np.where(u > 0, tau, 0.0)
+    moving = np.sum(u > 0, axis=1) * DZ - 2 * 2 * DZ                          # the moving bed below the plane
+    k = np.nonzero(tr.results.used)[0][1:-1]
+    expected = 1.0 / (1.0 + np.mean(tau * perimeter * moving[k]) / (RHO * PHI0 * US * UP * (1 + UP / (US - UP)) * area))
+    assert ratio(contact, shear) == pytest.approx(expected, rel=0.03)
+    assert ratio(contact, shear) < 0.97          # the walls hold 4% of it here

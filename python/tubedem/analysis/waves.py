@@ -249,41 +249,46 @@ class WaveTracker(FrameAnalysis):
 
 def stress_over_momentum_rate(slices, z_piston_m, used, *, density_kg_m3: float, area_m2: float,
                               perimeter_m: float, exclude_m: float) -> float:
-    """The contact stress next to the piston over the stress Newton's law puts on the piston face.
+    """The momentum flux the slices' stress carries across a plane, over the momentum the bed beyond it gains.
 
-    The bed's axial momentum P(t) = sum_s rho_s phi_s v_z,s A dz_s (the slices' own, so from the
-    dumped velocities, not from any stress) changes as the piston face pushes and the walls hold:
-    sigma_face A = -dP/dt + F_wall,z (the piston pushes toward -z; F_wall,z = sum wall_shear P dz,
-    zero in a frictionless tube). Over the ``used`` frames, from the first to the last, the time
-    mean of sigma_zz over the slices between ``exclude_m`` and 2 ``exclude_m`` from the piston
-    (trapezoids) over the mean face stress, -(P_last - P_first)/(t_last - t_first)/A plus the
-    walls' mean hold: 1 when the virial stress carries the momentum the bed gains. It assumes no
-    steady wave, and, as impulses, it is not thrown by a loose bed's frame-to-frame jolts (its
-    piston force halves and doubles between frames). NaN without velocities or two used frames."""
-    if "vz_m_s" not in slices or "sigma_zz_pa" not in slices:
+    For a plane z_s fixed between two frames, the bed below it (toward the end plate) has the axial
+    momentum P(t) = sum rho_s phi v_z A dz over its slices (from the dumped velocities, not from
+    any stress). It changes as the bed above pushes across the plane and the walls hold:
+    dP/dt = -(sigma_zz + rho_s phi u_z^2) A + F_wall,z: the contact stress (virial plus the kinetic
+    part about the mean flow) and the mean flow's own momentum flux, which the contact stress leaves
+    out (``mean_flow_flux_pa``), at the plane; F_wall,z = P sum wall_shear dz below it (zero in a
+    frictionless tube; the end plate is left out, so frames with load on it are not ``used``). For
+    every ``used`` frame k between two others the plane is the slice edge 2 ``exclude_m`` below the
+    piston's face at frame k + 1, the rate a central difference, the stress and flux at the plane the
+    mean of its two slices at frame k. Returned: the sum over those frames of the stress's impulse
+    over the sum of the momentum gained, 1 when the stress is the bed's momentum flux. As impulses it
+    is not thrown by a loose bed's frame-to-frame jolts; it assumes no steady wave, and it holds
+    where the bed near the piston still accelerates. NaN without velocities or enough frames."""
+    need = ("vz_m_s", "sigma_zz_pa", "mean_flow_flux_pa", "solid_fraction")
+    if any(k not in slices for k in need):
         return math.nan
-    frames = np.nonzero(np.asarray(used, dtype=bool))[0]
     t = np.asarray(slices.times, dtype=float)
-    if frames.size < 2 or not t[frames[-1]] > t[frames[0]]:
-        return math.nan
-    dz = np.asarray(slices.dz_m, dtype=float)
-    vz = np.nan_to_num(np.asarray(slices["vz_m_s"], dtype=float))
-    momentum = (density_kg_m3 * area_m2) * np.sum(np.asarray(slices["solid_fraction"]) * vz * dz, axis=1)
-    wall = (perimeter_m * np.sum(np.nan_to_num(np.asarray(slices["wall_shear_pa"])) * dz, axis=1)
-            if "wall_shear_pa" in slices else np.zeros(t.size))
-    z_c = np.asarray(slices.z_centres_m, dtype=float)
-    near = []
-    for k in frames:
-        x = z_piston_m[k] - z_c
-        zone = (x >= exclude_m) & (x <= 2.0 * exclude_m)
-        near.append(_finite_median(np.asarray(slices["sigma_zz_pa"][k])[zone]) if zone.any() else math.nan)
-    near = np.asarray(near)
-    if not np.all(np.isfinite(near)):
-        return math.nan
-    tt = t[frames]
-    span = tt[-1] - tt[0]
-    face = (-(momentum[frames[-1]] - momentum[frames[0]]) / span + np.trapezoid(wall[frames], tt) / span) / area_m2
-    return float(np.trapezoid(near, tt) / span / face) if face > 0 else math.nan
+    edges = np.asarray(slices.edges_m, dtype=float)
+    dz = np.diff(edges)
+    phi_v = np.asarray(slices["solid_fraction"]) * np.nan_to_num(np.asarray(slices["vz_m_s"], dtype=float))
+    shear = np.nan_to_num(np.asarray(slices["wall_shear_pa"])) if "wall_shear_pa" in slices else np.zeros_like(phi_v)
+    flux = np.asarray(slices["sigma_zz_pa"], dtype=float) + np.asarray(slices["mean_flow_flux_pa"], dtype=float)
+    impulse = gained = 0.0
+    for k in np.nonzero(np.asarray(used, dtype=bool))[0]:
+        if k == 0 or k + 1 >= t.size or not t[k + 1] > t[k - 1]:
+            continue
+        s = int(np.searchsorted(edges, z_piston_m[k + 1] - 2.0 * exclude_m, side="right")) - 1   # plane at edges[s]
+        if s < 1 or s >= dz.size:
+            continue
+        below = slice(0, s)
+        dt = t[k + 1] - t[k - 1]
+        at_plane = 0.5 * (flux[k, s - 1] + flux[k, s])
+        if not math.isfinite(at_plane):
+            continue
+        dp = density_kg_m3 * area_m2 * (np.sum(phi_v[k + 1, below] * dz[below]) - np.sum(phi_v[k - 1, below] * dz[below]))
+        impulse += at_plane * area_m2 * dt
+        gained += -dp + perimeter_m * np.sum(shear[k, below] * dz[below]) * dt
+    return float(impulse / gained) if gained > 0 else math.nan
 
 
 def _finite_median(v: np.ndarray) -> float:

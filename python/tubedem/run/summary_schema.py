@@ -158,8 +158,9 @@ SUMMARY: tuple[SummaryField, ...] = (
     _f("wave_rise_time_s", "s", "10-90% rise time of the front at a fixed slice", _W, _WAVE),
     _f("wave_thickness_m", "m", "10-90% thickness of the front", _W, _WAVE),
     _f("wave_thickness_growth_m_s", "m/s", "how fast the 10-90% thickness grows (0 for a steady front)", _W, _WAVE),
-    _f("wave_stress_over_momentum_rate", "-", "sigma_zz next to the piston over the piston-face stress the bed's "
-       "momentum rate gives (1: the contact stress carries the momentum)", _W, _WAVE),
+    _f("wave_stress_over_momentum_rate", "-", "the impulse of the contact stress plus the mean flow's flux across a "
+       "plane ahead of the piston over the momentum the bed beyond it gains (1: the stress carries the momentum)",
+       _W, _WAVE),
     _f("wave_strain_rate_max_per_s", "1/s", "largest axial strain rate across the front", _W, _WAVE),
     _f("wave_gauges", "", "Lagrangian gauges: arrival times, Us, the front's spread and rise", "analysis/gauges.py", _WAVE),
     _f("wave_structure", "", "the front's structure: cell stresses, deviators, sideways velocities",
