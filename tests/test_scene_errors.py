@@ -102,5 +102,5 @@ def test_np_sets_the_processes_and_the_run_directory_records_them(tmp_path):
     for bad in ("0", "300"):
         proc = run_cli("pack", path, "--out", tmp_path / "run", "--np", bad)
         assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
-        assert "--np" in proc.stderr and "allowed: 1 to 256" in proc.stderr
+        assert "--np" in proc.stderr and "must be an integer >= 1 and <= 256" in proc.stderr
         assert not (tmp_path / "run").exists()

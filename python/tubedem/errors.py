@@ -12,6 +12,19 @@ from __future__ import annotations
 import signal
 
 
+def value_range(kind: str = "a number", lo=None, hi=None, *, unit: str = "", lo_open: bool = False,
+                hi_open: bool = False) -> str:
+    """The one notation of an allowed range in every message, scene keys and options alike:
+    ``value_range("an integer", 1, 256)`` is 'an integer >= 1 and <= 256', ``value_range(lo=0,
+    hi=1, lo_open=True, unit="s")`` 'a number in s > 0 and <= 1'."""
+    parts = []
+    if lo is not None:
+        parts.append(f"{'>' if lo_open else '>='} {lo:g}")
+    if hi is not None:
+        parts.append(f"{'<' if hi_open else '<='} {hi:g}")
+    return kind + (f" in {unit}" if unit and unit != "-" else "") + (" " + " and ".join(parts) if parts else "")
+
+
 class TubedemError(Exception):
     """Base of every outcome the command line reports in one line."""
 

@@ -12,7 +12,7 @@ which the command line turns into exit status 2. Units are SI and are part of th
 """
 from __future__ import annotations
 
-from tubedem.errors import SceneError
+from tubedem.errors import SceneError, value_range
 
 import math
 import re
@@ -48,13 +48,7 @@ class Key:
         if self.choices:
             return "one of " + ", ".join(repr(c) for c in self.choices)
         tname = {float: "a number", int: "an integer", str: "a string", bool: "true or false"}[self.type]
-        parts = []
-        if self.lo is not None:
-            parts.append(f"{'>' if self.lo_open else '>='} {self.lo:g}")
-        if self.hi is not None:
-            parts.append(f"{'<' if self.hi_open else '<='} {self.hi:g}")
-        unit = "" if self.unit == "-" else f" in {self.unit}"
-        return tname + unit + (" " + " and ".join(parts) if parts else "")
+        return value_range(tname, self.lo, self.hi, unit=self.unit, lo_open=self.lo_open, hi_open=self.hi_open)
 
 
 # Every key a scene may hold. Material defaults are soda-lime glass: density 2500 kg/m^3,

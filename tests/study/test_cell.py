@@ -132,7 +132,7 @@ def test_hold_relaxation_recovers_the_time_and_the_relaxed_stress():
 def test_the_cell_command_refuses_bad_input_before_anything_runs(tmp_path):
     scene = ROOT / "bench" / "scenes" / "hugoniot_long.toml"
     proc = run_cli("cell", scene, "--rate", "1e7", "--out", tmp_path / "c")
-    assert proc.returncode == 2 and "--rate 1e+07: allowed 0.1 to 100000 1/s" in proc.stderr
+    assert proc.returncode == 2 and "--rate 1e+07: must be a number in 1/s >= 0.1 and <= 100000" in proc.stderr
     assert not (tmp_path / "c").exists()
     mine = tmp_path / "mine"
     mine.mkdir()
@@ -141,10 +141,10 @@ def test_the_cell_command_refuses_bad_input_before_anything_runs(tmp_path):
     assert proc.returncode == 2 and "exists and is not empty" in proc.stderr
     assert [p.name for p in mine.iterdir()] == ["notes.txt"] and (mine / "notes.txt").read_text() == "the user's"
     proc = run_cli("cell", scene, "--rate", "50", "--out", tmp_path / "d", "--length-d", "2")
-    assert proc.returncode == 2 and "--length-d 2: allowed 6 to 1000" in proc.stderr
+    assert proc.returncode == 2 and "--length-d 2: must be a number >= 6 and <= 1000" in proc.stderr
     assert "Traceback" not in proc.stderr
     proc = run_cli("cell", scene, "--rate", "50", "--out", tmp_path / "e", "--hold-s", "-1")
-    assert proc.returncode == 2 and "--hold-s -1: allowed 0 to 1 s" in proc.stderr
+    assert proc.returncode == 2 and "--hold-s -1: must be a number in s >= 0 and <= 1" in proc.stderr
     proc = run_cli("cell", scene, "--rate", "50", "--out", tmp_path / "f", "--max-strain", "0.5")
-    assert proc.returncode == 2 and "--max-strain 0.5: allowed 0.001 to 0.3" in proc.stderr
+    assert proc.returncode == 2 and "--max-strain 0.5: must be a number >= 0.001 and <= 0.3" in proc.stderr
     assert not (tmp_path / "e").exists() and not (tmp_path / "f").exists()

@@ -21,6 +21,7 @@ import numpy as np
 
 from tubedem.analysis.base import FrameAnalysis, Results
 from tubedem.analysis.slices import SliceProfile
+from tubedem.errors import value_range
 
 __all__ = ["WAVE_CSV_COLUMNS", "WaveResults", "WaveTracker", "jump_conditions", "measured_jump_conditions", "plot_front",
            "stress_over_momentum_rate"]
@@ -81,7 +82,7 @@ class WaveTracker(FrameAnalysis):
                  field: str = "pressure_pa", level: float = 0.5, passes: int = 4):
         super().__init__()
         if not 0.0 < level < 1.0:
-            raise ValueError(f"wave tracking level {level!r}: allowed 0 < level < 1")
+            raise ValueError(f"wave tracking level {level!r}: must be {value_range(lo=0, hi=1, lo_open=True, hi_open=True)}")
         if field not in slices:
             raise ValueError(f"wave tracking field {field!r} is not in the slice results; "
                              f"allowed: {', '.join(k for k in ('pressure_pa', 'sigma_zz_pa', 'solid_fraction') if k in slices)}")

@@ -14,7 +14,7 @@ import sys
 from pathlib import Path
 
 from tubedem.cli.common import OneLineParser, engine_options, one_line_subparsers, report_errors, say, signals_stop_the_run
-from tubedem.errors import EXIT_STATUS, UserInputError
+from tubedem.errors import EXIT_STATUS, UserInputError, value_range
 from tubedem.io.atomic import json_text
 
 DIGEST_KEYS = ("n_particles", "phi0", "K", "K_ci95", "mu_mobilised", "mu_mobilised_ci95", "friction_length_fit_m",
@@ -43,7 +43,7 @@ def _with_processes(scene, n: int | None, engine: str | None = None):
     from tubedem.scenetext import toml_text
 
     if n is not None and not 1 <= n <= 256:
-        raise UserInputError(f"--np {n}: allowed: 1 to 256 MPI processes")
+        raise UserInputError(f"--np {n}: must be {value_range('an integer', 1, 256)} (MPI processes)")
     data = tomllib.loads(scene.text)
     said = []
     if n is not None:

@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from tubedem.errors import UserInputError
+from tubedem.errors import UserInputError, value_range
 
 
 def add_predict_parser(sub):
@@ -36,7 +36,7 @@ def cmd_predict(args) -> dict:
     from tubedem.study.predict import calibrate, predict
 
     if not 100 <= args.cells <= 100000:
-        raise UserInputError(f"--cells {args.cells}: allowed: 100 to 100000")
+        raise UserInputError(f"--cells {args.cells}: must be {value_range('an integer', 100, 100000)}")
     if args.preload_pa is not None and not (math.isfinite(args.preload_pa) and args.preload_pa > 0):
         raise UserInputError(f"--preload-pa {args.preload_pa}: allowed: a pressure > 0")
     out_dir = Path(args.out).resolve().parent

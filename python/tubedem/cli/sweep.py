@@ -10,6 +10,7 @@ import sys
 import tomllib
 from pathlib import Path
 
+from tubedem.errors import value_range
 from tubedem.study.sweep import Sweep, SweepInputError, parse_values, plan
 
 
@@ -39,7 +40,7 @@ def run_sweep(args) -> int:
     if len(set(args.param)) != len(args.param):
         raise SweepInputError(f"--param: each key once, got {', '.join(args.param)}")
     if not 1 <= args.jobs <= 64:
-        raise SweepInputError(f"--jobs {args.jobs}: allowed 1 to 64")
+        raise SweepInputError(f"--jobs {args.jobs}: must be {value_range('an integer', 1, 64)}")
     grid = {key: parse_values(key, text) for key, text in zip(args.param, args.values)}
     fixed = {k: v for k, v in (("numerics.processes", args.np), ("numerics.engine", args.engine)) if v is not None}
     points = plan(args.scene, grid, args.seeds, fixed=fixed)

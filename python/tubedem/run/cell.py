@@ -26,7 +26,7 @@ import numpy as np
 from tubedem.engines.includes import cell_script_text
 from tubedem.engines.liggghts import LaunchProfile, Liggghts, Stage
 from tubedem.engines.stages import material_values
-from tubedem.errors import RunDirError, UserInputError
+from tubedem.errors import RunDirError, UserInputError, value_range
 from tubedem.geometry import CircularSection
 from tubedem.io.atomic import write_json_atomic
 from tubedem.io.datafile import write_data
@@ -64,19 +64,19 @@ class CellSpec:
         """One line naming the option and what is allowed, before anything runs."""
         lo, hi = RATE_RANGE_PER_S
         if not (math.isfinite(self.strain_rate_per_s) and lo <= self.strain_rate_per_s <= hi):
-            raise UserInputError(f"--rate {self.strain_rate_per_s:g}: allowed {lo:g} to {hi:g} 1/s")
+            raise UserInputError(f"--rate {self.strain_rate_per_s:g}: must be {value_range(lo=lo, hi=hi, unit='1/s')}")
         if not (math.isfinite(self.max_stress_pa) and 1e3 <= self.max_stress_pa <= 1e9):
-            raise UserInputError(f"--max-stress-pa {self.max_stress_pa:g}: allowed 1e3 to 1e9 Pa")
+            raise UserInputError(f"--max-stress-pa {self.max_stress_pa:g}: must be {value_range(lo=1e3, hi=1e9, unit='Pa')}")
         if not (0.001 <= self.max_strain <= 0.3):
-            raise UserInputError(f"--max-strain {self.max_strain:g}: allowed 0.001 to 0.3")
+            raise UserInputError(f"--max-strain {self.max_strain:g}: must be {value_range(lo=0.001, hi=0.3)}")
         if not (0.0 < self.end_stress_fraction < 1.0):
-            raise UserInputError(f"--end-stress-fraction {self.end_stress_fraction:g}: allowed 0 < f < 1")
+            raise UserInputError(f"--end-stress-fraction {self.end_stress_fraction:g}: must be {value_range(lo=0, hi=1, lo_open=True, hi_open=True)}")
         if not (math.isfinite(self.hold_s) and 0.0 <= self.hold_s <= 1.0):
-            raise UserInputError(f"--hold-s {self.hold_s:g}: allowed 0 to 1 s")
+            raise UserInputError(f"--hold-s {self.hold_s:g}: must be {value_range(lo=0, hi=1, unit='s')}")
         if not (6.0 <= self.length_d <= 1000.0):
-            raise UserInputError(f"--length-d {self.length_d:g}: allowed 6 to 1000 grain diameters")
+            raise UserInputError(f"--length-d {self.length_d:g}: must be {value_range(lo=6, hi=1000)} (grain diameters)")
         if not (1 <= self.processes <= 64):
-            raise UserInputError(f"--np {self.processes}: allowed 1 to 64")
+            raise UserInputError(f"--np {self.processes}: must be {value_range('an integer', 1, 64)}")
 
 
 def _values(scene: Scene, spec: CellSpec, r: np.ndarray, length_m: float) -> tuple[dict, int]:

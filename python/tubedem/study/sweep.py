@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from tubedem.analysis.friction_error import seed_interval
-from tubedem.errors import SceneError, UserInputError
+from tubedem.errors import SceneError, UserInputError, value_range
 from tubedem.io.atomic import write_text_atomic
 from tubedem.scene import SCHEMA, from_dict
 from tubedem.scenetext import SEED_STEP, set_key, toml_text
@@ -99,7 +99,7 @@ def plan(scene_path: str | os.PathLike, grid: dict[str, list], seeds: int, fixed
     except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
         raise SweepInputError(f"scene file {path}: cannot be read as TOML ({exc.__class__.__name__})") from None
     if not 1 <= seeds <= 1000:
-        raise SweepInputError(f"--seeds {seeds}: allowed 1 to 1000")
+        raise SweepInputError(f"--seeds {seeds}: must be {value_range('an integer', 1, 1000)}")
     if "scene.seed" in grid and seeds > 1:
         raise SweepInputError("--seeds with --param scene.seed: sweep the seed one way, not both")
     for key, v in (fixed or {}).items():
