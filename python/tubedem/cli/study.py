@@ -7,6 +7,7 @@ line's one error path prints in one line with exit status 2.
 from __future__ import annotations
 
 import argparse
+import sys
 
 from tubedem.cli.common import one_line_subparsers
 from tubedem.engines.liggghts import liggghts_executable
@@ -83,5 +84,5 @@ def run_study(args) -> int:
     res = run_accuracy_study(args.scene, knob_values, seeds=seeds, repeats=repeats, out=out,
                              keep_runs=args.keep_runs, command=command)
     print(recommendation_text(res["recommendation"]))
-    print(f"wrote {', '.join(str(res['out'] / f) for f in OUTPUTS)}")
+    print(f"wrote {', '.join(str(res['out'] / f) for f in OUTPUTS)}", file=sys.stderr)
     return 0

@@ -11,6 +11,7 @@ import tomllib
 from pathlib import Path
 
 from tubedem.errors import value_range
+from tubedem.io.atomic import json_text
 from tubedem.study.sweep import Sweep, SweepInputError, parse_values, plan
 
 
@@ -70,5 +71,6 @@ def run_sweep(args) -> int:
         finally:
             if bar is not None:
                 bar.close()
-    print(out / "sweep.csv")
+    counts = {k: sum(p.status == k for p in done) for k in ("done", "skipped", "unstable", "failed")}
+    print(json_text({"sweep_csv": str(out / "sweep.csv"), "points": len(done), **counts}, indent=2))
     return 0 if all(p.status in ("done", "skipped") for p in done) else 3 if any(p.status == "unstable" for p in done) else 4
