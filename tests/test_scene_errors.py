@@ -87,7 +87,7 @@ def test_np_sets_the_processes_and_the_run_directory_records_them(tmp_path):
     line and exit 2 before anything is written."""
     import tomllib
 
-    from tubedem.cli.main import _with_processes
+    from tubedem.cli.common import with_engine_options as _with_processes
 
     path = tmp_path / "small.toml"
     path.write_text(SMALL_SCENE)

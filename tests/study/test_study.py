@@ -222,8 +222,10 @@ def test_outputs_from_rows(tmp_path):
     (["--knob", "stiffness", "--values", "1,1e-4"], "floor 5e+06 Pa"),
     (["--knob", "dt_fraction", "--values", "0.1"], "at least two distinct values"),
     (["--knob", "all", "--values", "0.1,0.2"], "--values: not allowed with --knob all"),
-    (["--repeats", "0"], "--repeats 0: must be an integer from 1 to 20"),
-    (["--seeds", "two"], "--seeds 'two': must be an integer from 1 to 20"),
+    (["--repeats", "0"], "--repeats 0: must be an integer >= 1 and <= 20"),
+    (["--seeds", "two"], "--seeds 'two': must be an integer >= 1 and <= 20"),
+    (["--np", "999"], "--np 999: must be an integer >= 1 and <= 256"),
+    (["--engine", "gromacs"], "--engine: invalid choice: 'gromacs'"),
     (["--bogus"], "unrecognized arguments: --bogus"),
 ])
 def test_bad_input_is_one_line_and_exit_2(small_file, tmp_path, capsys, extra, option):
@@ -233,6 +235,18 @@ def test_bad_input_is_one_line_and_exit_2(small_file, tmp_path, capsys, extra, o
     assert rc == 2
     assert len(err.strip().splitlines()) == 1 and option in err and "Traceback" not in err
     assert not (out / "study.csv").exists()
+
+
+def test_np_and_engine_set_the_base_scene_of_every_point(small_file):
+    """--np and --engine reach every run of the study as numerics.processes and numerics.engine, as on run and
+    sweep: the base scene the points are built from carries them."""
+    from tubedem.cli.common import with_engine_options
+    from tubedem.scene import load
+    from tubedem.study.accuracy.study import plan_study
+
+    base, points = plan_study(with_engine_options(load(small_file), 1, "lammps"), {"dt_fraction": [0.1, 0.2]}, 1)
+    scenes = [s for p in points for s in p.scenes.values()]
+    assert scenes and all(s.numerics.processes == 1 and s.numerics.engine == "lammps" for s in scenes)
 
 
 def test_missing_scene_file(tmp_path, capsys):

@@ -15,7 +15,7 @@ import signal
 import sys
 from contextlib import contextmanager
 
-from tubedem.errors import Interrupted, TubedemError, UserInputError
+from tubedem.errors import Interrupted, TubedemError, UserInputError, value_range
 
 STOPPING_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
@@ -41,6 +41,31 @@ def engine_options(engine: bool = True) -> argparse.ArgumentParser:
     if engine:
         p.add_argument("--engine", choices=("liggghts", "lammps"), help=ENGINE_HELP)
     return p
+
+
+def with_engine_options(scene, n: int | None, engine: str | None = None):
+    """``scene`` with numerics.processes = ``n`` (from --np) and numerics.engine = ``engine`` (from
+    --engine), its text rewritten so that the run directory's inputs/scene.toml runs the same way
+    again; unchanged when both are None."""
+    if n is None and engine is None:
+        return scene
+    import tomllib
+
+    from tubedem.scene import from_dict
+    from tubedem.scenetext import toml_text
+
+    if n is not None and not 1 <= n <= 256:
+        raise UserInputError(f"--np {n}: must be {value_range('an integer', 1, 256)} (MPI processes)")
+    data = tomllib.loads(scene.text)
+    said = []
+    if n is not None:
+        data.setdefault("numerics", {})["processes"] = n
+        said.append(f"numerics.processes = {n} (tubedem --np)")
+    if engine is not None:
+        data.setdefault("numerics", {})["engine"] = engine
+        said.append(f"numerics.engine = '{engine}' (tubedem --engine)")
+    text = f"# {scene.source} with {', '.join(said)}\n" + toml_text(data)
+    return from_dict(tomllib.loads(text), source=scene.source, text=text)
 
 
 def one_line_subparsers(parser: argparse.ArgumentParser, **kwargs):

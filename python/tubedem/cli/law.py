@@ -16,7 +16,7 @@ def add_law_parser(subparsers):
     s = subparsers.add_parser("law", help="the compaction law phi(p) of slow frictionless runs (compaction_law.json)")
     s.add_argument("run_dirs", nargs="+", metavar="RUN_DIR",
                    help="finished runs of one uniaxial scene (seeds), or cell directories of `tubedem cell`")
-    s.add_argument("--out", default="compaction_law.json", help="output file (default compaction_law.json)")
+    s.add_argument("--out", default="compaction_law.json", metavar="FILE", help="output file (default compaction_law.json)")
     s.add_argument("--plot", metavar="FILE", help="phi against p with both fits")
     s.set_defaults(func=run_law)
     return s

@@ -13,7 +13,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from tubedem.cli.common import OneLineParser, engine_options, one_line_subparsers, report_errors, say, signals_stop_the_run
+from tubedem.cli.common import (OneLineParser, engine_options, one_line_subparsers, report_errors, say,
+                                signals_stop_the_run, with_engine_options)
 from tubedem.errors import EXIT_STATUS, UserInputError, value_range
 from tubedem.io.atomic import json_text
 
@@ -29,31 +30,6 @@ def _echo(quiet: bool = False):
 
 def _default_out(scene) -> str:
     return f"results/{scene.scene.name}"          # scene.name is a validated slug
-
-
-def _with_processes(scene, n: int | None, engine: str | None = None):
-    """``scene`` with numerics.processes = ``n`` (from --np) and numerics.engine = ``engine`` (from
-    --engine), its text rewritten so that the run directory's inputs/scene.toml runs the same way
-    again; unchanged when both are None."""
-    if n is None and engine is None:
-        return scene
-    import tomllib
-
-    from tubedem.scene import from_dict
-    from tubedem.scenetext import toml_text
-
-    if n is not None and not 1 <= n <= 256:
-        raise UserInputError(f"--np {n}: must be {value_range('an integer', 1, 256)} (MPI processes)")
-    data = tomllib.loads(scene.text)
-    said = []
-    if n is not None:
-        data.setdefault("numerics", {})["processes"] = n
-        said.append(f"numerics.processes = {n} (tubedem --np)")
-    if engine is not None:
-        data.setdefault("numerics", {})["engine"] = engine
-        said.append(f"numerics.engine = '{engine}' (tubedem --engine)")
-    text = f"# {scene.source} with {', '.join(said)}\n" + toml_text(data)
-    return from_dict(tomllib.loads(text), source=scene.source, text=text)
 
 
 
@@ -75,7 +51,7 @@ def _cmd_run(args) -> int:
     if args.resume and args.overwrite:
         raise UserInputError("run: --resume and --overwrite: allowed: one of them")
     with signals_stop_the_run():
-        scene = _with_processes(load(args.scene), args.np, args.engine)
+        scene = with_engine_options(load(args.scene), args.np, args.engine)
         out = args.out or _default_out(scene)
         run = Run(scene, out, progress=None if not args.no_progress else False, echo=_echo(args.quiet),
                   overwrite=args.overwrite)
@@ -96,7 +72,7 @@ def _cmd_pack(args) -> int:
     from tubedem.scene import load
 
     with signals_stop_the_run():
-        scene = _with_processes(load(args.scene), args.np)
+        scene = with_engine_options(load(args.scene), args.np)
         out = args.out or _default_out(scene)
         run = Run(scene, out, progress=None, echo=_echo(), overwrite=args.overwrite)
         digest = run.execute(packing_only=True)
@@ -200,7 +176,7 @@ def build_parser() -> argparse.ArgumentParser:
     e.set_defaults(func=_cmd_explain)
     g = sub.add_parser("render", help="write the stage scripts of a scene for its nominal bed")
     g.add_argument("scene", metavar="SCENE", help="scene TOML file")
-    g.add_argument("--out", default="inputs",
+    g.add_argument("--out", default="inputs", metavar="DIR",
                    help="directory for in.pour, in.perturb, in.piston and the include files inc.* (default inputs)")
     g.set_defaults(func=_cmd_render)
     s = sub.add_parser("schema", help="print every scene key (or, with --summary, every summary.json key) as a markdown table")

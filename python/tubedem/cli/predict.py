@@ -24,7 +24,7 @@ def add_predict_parser(sub):
                         "(Pa, default 1e5); the dimensional prediction does not depend on it. A preloaded bed "
                         "(preload.stress_pa) has its own")
     p.add_argument("--cells", type=int, default=1500, help="mass cells of the solver, 100..100000 (default 1500)")
-    p.add_argument("--out", default="predict.json", help="the full comparison (default predict.json)")
+    p.add_argument("--out", default="predict.json", metavar="FILE", help="the full comparison (default predict.json)")
     p.add_argument("--plot", metavar="FILE", help="stress profiles, front amplitude and position, side by side")
     return p
 

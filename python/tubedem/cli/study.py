@@ -9,9 +9,9 @@ from __future__ import annotations
 import argparse
 import sys
 
-from tubedem.cli.common import one_line_subparsers
+from tubedem.cli.common import engine_options, one_line_subparsers, with_engine_options
 from tubedem.engines.liggghts import liggghts_executable
-from tubedem.errors import EngineMissing
+from tubedem.errors import EngineMissing, value_range
 from tubedem.scene import load
 from tubedem.study.accuracy import (KNOBS, StudyInputError, parse_values, plan_study, recommendation_text,
                            run_accuracy_study, unknown_knob)
@@ -27,7 +27,7 @@ def add_study_parser(subparsers) -> argparse.ArgumentParser:
     sub = one_line_subparsers(study, dest="study_command", metavar="SUBCOMMAND")
     sub.required = True
     a = sub.add_parser("accuracy", help="sweep one knob (or all) around a scene: errors against wall time",
-                       description=DESCRIPTION)
+                       description=DESCRIPTION, parents=[engine_options()])
     a.add_argument("scene", metavar="SCENE", help="base scene TOML, e.g. inputs/scenes/default.toml")
     a.add_argument("--knob", default="dt_fraction",
                    help="knob to sweep (default dt_fraction), or all: "
@@ -35,7 +35,7 @@ def add_study_parser(subparsers) -> argparse.ArgumentParser:
     a.add_argument("--values", help="comma-separated knob values (default: the knob's defaults; not with --knob all)")
     a.add_argument("--repeats", default="1", help="runs per seed, for the median wall time, 1..20 (default 1)")
     a.add_argument("--seeds", default="2", help="packing seeds per point, 1..20 (default 2)")
-    a.add_argument("--out", help="output directory (default results/study/<scene name>)")
+    a.add_argument("--out", metavar="STUDY_DIR", help="output directory (default results/study/<scene name>)")
     a.add_argument("--keep-runs", action="store_true", help="keep the dumps and packings of every run")
     study.set_defaults(func=run_study)
     return study
@@ -45,9 +45,9 @@ def _int_option(name: str, text: str, lo: int, hi: int) -> int:
     try:
         v = int(text)
     except (TypeError, ValueError):
-        raise StudyInputError(f"{name} {text!r}: must be an integer from {lo} to {hi}") from None
+        raise StudyInputError(f"{name} {text!r}: must be {value_range('an integer', lo, hi)}") from None
     if not lo <= v <= hi:
-        raise StudyInputError(f"{name} {v}: must be an integer from {lo} to {hi}")
+        raise StudyInputError(f"{name} {v}: must be {value_range('an integer', lo, hi)}")
     return v
 
 
@@ -72,16 +72,17 @@ def run_study(args) -> int:
         raise StudyInputError(f"SUBCOMMAND {getattr(args, 'study_command', None)}: allowed: accuracy")
     repeats = _int_option("--repeats", args.repeats, 1, 20)
     seeds = _int_option("--seeds", args.seeds, 1, 20)
-    base = load(args.scene)
+    base = with_engine_options(load(args.scene), args.np, args.engine)
     knob_values = _knob_values(args, base)
-    plan_study(args.scene, knob_values, seeds)       # every scene of the sweep, before anything runs
+    plan_study(base, knob_values, seeds)             # every scene of the sweep, before anything runs
     if not liggghts_executable():
         raise EngineMissing("liggghts is not on PATH: run `make setup` (installs the Debian package liggghts)")
     out = args.out or f"results/study/{base.scene.name}"
     command = "tubedem study accuracy " + " ".join(
         [str(args.scene), f"--knob {args.knob}"] + ([f"--values {args.values}"] if args.values else [])
-        + [f"--repeats {repeats}", f"--seeds {seeds}", f"--out {out}"])
-    res = run_accuracy_study(args.scene, knob_values, seeds=seeds, repeats=repeats, out=out,
+        + [f"--repeats {repeats}", f"--seeds {seeds}", f"--out {out}"]
+        + ([f"--np {args.np}"] if args.np is not None else []) + ([f"--engine {args.engine}"] if args.engine else []))
+    res = run_accuracy_study(base, knob_values, seeds=seeds, repeats=repeats, out=out,
                              keep_runs=args.keep_runs, command=command)
     print(recommendation_text(res["recommendation"]))
     print(f"wrote {', '.join(str(res['out'] / f) for f in OUTPUTS)}", file=sys.stderr)

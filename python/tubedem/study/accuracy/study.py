@@ -14,7 +14,7 @@ import time
 import tomllib
 from pathlib import Path
 
-from tubedem.scene import load
+from tubedem.scene import Scene, load
 from tubedem.study.accuracy.aggregate import aggregate
 from tubedem.study.accuracy.formats import value_text
 from tubedem.study.accuracy.knobs import KNOBS, unknown_knob
@@ -25,9 +25,10 @@ from tubedem.study.accuracy.recommend import mark_pareto, recommend
 from tubedem.study.accuracy.runner import Runner
 
 
-def plan_study(scene_path: str | Path, knob_values: dict[str, list[float]] | None, seeds: int):
-    """(base scene, points) of a sweep, every scene validated; raises before anything runs."""
-    base = load(scene_path)
+def plan_study(scene_path, knob_values: dict[str, list[float]] | None, seeds: int):
+    """(base scene, points) of a sweep around ``scene_path`` (a scene file, or a loaded Scene), every scene
+    validated; raises before anything runs."""
+    base = scene_path if isinstance(scene_path, Scene) else load(scene_path)
     if knob_values is None:
         knob_values = {k: v.defaults(base) for k, v in KNOBS.items()}
     for name in knob_values:
@@ -36,7 +37,7 @@ def plan_study(scene_path: str | Path, knob_values: dict[str, list[float]] | Non
     return base, build_points(tomllib.loads(base.text), base, knob_values, seeds)
 
 
-def run_accuracy_study(scene_path: str | Path, knob_values: dict[str, list[float]] | None = None, *,
+def run_accuracy_study(scene_path, knob_values: dict[str, list[float]] | None = None, *,
                        seeds: int = 2, repeats: int = 1, out: str | Path = "results/study",
                        keep_runs: bool = False, command: str = "", echo=None) -> dict:
     """Run the sweep and write the outputs; returns {"rows", "recommendation", "out", "meta"}.
@@ -61,7 +62,7 @@ def run_accuracy_study(scene_path: str | Path, knob_values: dict[str, list[float
     mark_pareto(rows)
     rec = recommend(rows)
     seed_list = sorted({s for p in points for s in p.seeds})
-    meta = {"scene": base.scene.name, "scene_file": str(scene_path), "command": command or "(library call)",
+    meta = {"scene": base.scene.name, "scene_file": str(base.source), "command": command or "(library call)",
             "seeds": seeds, "seed_list": seed_list, "repeats": repeats,
             "n_runs": len(runner.records), "study_wall_s": time.perf_counter() - t0}
     write_csv(rows, out / "study.csv")
