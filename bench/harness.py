@@ -69,19 +69,20 @@ def write_bench(stem: str, result: dict, report) -> str:
     return text
 
 
-def reanalyse_runs(run_dirs, echo=print) -> int:
-    """Make the measurements of every finished run in ``run_dirs`` again from its dumps and logs
-    (``tubedem report --reanalyse``, in this process); returns how many were reanalysed."""
+def reanalyse_runs(out: Path, points, echo=print) -> int:
+    """Make the measurements of every finished run among a sweep's ``points`` (under ``out``/runs) again from
+    its dumps and logs (``tubedem report --reanalyse``, in this process), and give each point the summary
+    it has now; returns how many were reanalysed. Failed points are not run again."""
     import sys
 
     sys.path.insert(0, str(ROOT / "python"))
     from tubedem.run.reanalyse import reanalyse
 
     n = 0
-    for d in run_dirs:
-        d = Path(d)
-        if (d / "summary.json").is_file() and not (d / "FAILED").exists():
-            reanalyse(d)
+    for p in points:
+        d = Path(out) / "runs" / p.label
+        if p.status in ("done", "skipped") and (d / "summary.json").is_file() and not (d / "FAILED").exists():
+            p.summary = reanalyse(d)
             n += 1
             echo(f"reanalysed {portable(d)}")
     return n

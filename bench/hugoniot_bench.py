@@ -100,8 +100,7 @@ def main() -> int:
     out = Path(args.out) if args.out else ROOT / "results" / ("hugoniot" + bed.suffix)
     done = Sweep(bed.points(args.seeds), out).run(jobs=args.jobs, echo=lambda m: print(m, file=sys.stderr))
     if args.reanalyse:
-        reanalyse_runs([out / "runs" / p.label for p in done], echo=lambda m: print(m, file=sys.stderr))
-        done = Sweep(bed.points(args.seeds), out).run(jobs=args.jobs)       # the summaries as they are now
+        reanalyse_runs(out, done, echo=lambda m: print(m, file=sys.stderr))
     # the runs' own wall time (a sweep that reuses finished runs takes none)
     wall = sum(sum(v for v in (p.summary.get("stage_wall_time_s") or {}).values() if v) for p in done if p.summary)
     failed = [p for p in done if p.status not in ("done", "skipped")]

@@ -127,8 +127,8 @@ def main() -> int:
         key = "friction.tube_wall"
         value = 0.0 if name.startswith("shock") or name == "unload" else 0.3      # the scene's own wall
         done = Sweep(plan(scene, {key: [value]}, args.seeds), out).run(jobs=args.jobs, echo=lambda m: print(m, file=sys.stderr))
-        if args.reanalyse and reanalyse_runs([out / "runs" / p.label for p in done], echo=lambda m: print(m, file=sys.stderr)):
-            done = Sweep(plan(scene, {key: [value]}, args.seeds), out).run(jobs=args.jobs)     # as they are now
+        if args.reanalyse:
+            reanalyse_runs(out, done, echo=lambda m: print(m, file=sys.stderr))
         summaries = [p.summary for p in done if p.status in ("done", "skipped")]
         if name == "unload":
             report[name] = {"runs": len(summaries), "seeds": [p.seed for p in done],

@@ -81,8 +81,8 @@ def readme_claims():
     seeds = bench("seeds.json")["demo"]
     h = bench("hugoniot_long.json")["points"]
     mom = [p["momentum_balance_rel_residual"] for p in h]
-    spread = [p["momentum_balance_rel_residual_spread"] for p in h]
-    assert all(abs(m) < s for m, s in zip(mom, spread)), "the README says each speed is inside its spread"
+    cv = [p["stress_over_momentum_rate"] - 1 for p in h]
+    grow = [p["thickness_growth_over_us"] for p in h]
     m = bench("mutants.json")
     mm = lambda k: 1e3 * d[k]       # noqa: E731
     bw = bench("bitwise.json")["methods"]
@@ -98,8 +98,9 @@ def readme_claims():
         f"the error is {seeds['friction_length_rel_error']['mean']:+.1%} ± {seeds['friction_length_rel_error']['sd']:.1%}, "
         f"K {seeds['K']['mean']:.3f} ± {seeds['K']['sd']:.3f} and mu_mob {seeds['mu_mobilised']['mean']:.3f} ± "
         f"{seeds['mu_mobilised']['sd']:.3f}",
-        f"closes within {pct(min(mom))} to {pct(max(mom))} at every speed, each inside its seed spread "
-        f"({min(spread):.1%}-{max(spread):.1%})",
+        f"reads {pct(min(mom))} to {pct(max(mom))}, largest where the front spreads most (its thickness grows at "
+        f"{min(grow):.0%}-{max(grow):.0%} of Us)".replace("%-", "-", 1),
+        f"closes within {pct(min(cv))} to {pct(max(cv))} at every speed",
         cell_law_claims()[0],
         f"{m['caught']} of {m['planted']} planted defects are caught by the tests named for them, and the unchanged "
         f"control by {'none' if m['controls_caught'] == 0 else m['controls_caught']}",
@@ -124,8 +125,14 @@ def hugoniot_long_claims():
                     f"{p['particle_velocity_m_s']:.2f} | {1e-6 * p['axial_stress_pa']:.2f} | {p['solid_fraction_behind']:.4f} | "
                     f"{p['mass_balance_rel_residual']:+.1%} | {p['momentum_balance_rel_residual']:+.1%} ± "
                     f"{p['momentum_balance_rel_residual_spread']:.1%} ({p['momentum_balance_rel_residual_full_stress_atom']:+.1%}) | "
+                    f"{p['up_over_piston']:.2f} | {p['thickness_growth_over_us']:.2f} | "
+                    f"{p['stress_over_momentum_rate'] - 1:+.1%} ± {p['stress_over_momentum_rate_spread']:.1%} | "
                     f"{c:.0f} ({'DEM ' if p is h['points'][0] else ''}{rel:+.0%}) |")
     lf, pf = h["us_up_fit"], h["us_up_power_fit"]
+    f = h["momentum_residual_against_spreading"]
+    rows.append(f"slope {f['slope']:+.2f} [95% {f['slope_ci95'][0]:+.2f}, {f['slope_ci95'][1]:+.2f}] and an intercept, "
+                f"for a front that does not spread, of {pct(f['intercept'])} [95% {pct(f['intercept_ci95'][0])}, "
+                f"{pct(f['intercept_ci95'][1])}]")
     return rows + [
         f"c0 = {lf['intercept']:.0f} m/s [95% {lf['intercept_ci95'][0]:.0f}, {lf['intercept_ci95'][1]:.0f}] and "
         f"s = {lf['slope']:.1f} [{lf['slope_ci95'][0]:.1f}, {lf['slope_ci95'][1]:.1f}]",
@@ -141,12 +148,16 @@ def hugoniot_loose_claims():
     st = [-p["continuum_axial_stress_rel_diff"] / (1 + p["continuum_axial_stress_rel_diff"]) for p in pts]
     mom = [p["momentum_balance_rel_residual"] for p in pts]
     sd = [p["momentum_balance_rel_residual_spread"] for p in pts]
+    cv = [p["stress_over_momentum_rate"] - 1 for p in pts]
+    before = [v[0] for v in h["momentum_residual_before_state_zone"].values()]
     return [
         f"Us = {lf['slope']:.2f} up + {lf['intercept']:.1f} m/s ([{lf['slope_ci95'][0]:.2f}, {lf['slope_ci95'][1]:.2f}] and "
         f"[{lf['intercept_ci95'][0]:.1f}, {lf['intercept_ci95'][1]:.1f}]); the power fit gives n = {pf['exponent']:.2f} "
         f"[{pf['exponent_ci95'][0]:.2f}, {pf['exponent_ci95'][1]:.2f}]".replace("[-0.0,", "[-0.0,"),
         f"within {min(us):.1%}-{max(us):.1%} of the DEM's Us at every speed".replace("%-", "-", 1),
-        f"closes within {min(mom):+.0%} to {max(mom):+.1%} (seed sd {100 * min(sd):.1f}-{max(sd):.1%})",
+        f"closes within {pct(min(mom))} to {pct(max(mom))} (seed sd {100 * min(sd):.1f}-{max(sd):.1%}; "
+        f"{pct(min(before))} to {pct(max(before))} before the state behind was read past the rise)",
+        f"the control-volume balance within {pct(min(cv))} to {pct(max(cv))}",
         f"grows as sigma^{rf['exponent']:.2f} [{rf['exponent_ci95'][0]:.2f}, {rf['exponent_ci95'][1]:.2f}]",
     ]
 

@@ -125,6 +125,20 @@ def test_sweep_runs_resumes_and_writes_one_row_per_run(scene_file, fake, tmp_pat
     assert int({float(r["piston.speed_m_s"]): r for r in read_csv(out / "seeds.csv")}[0.1]["runs"]) == 1
 
 
+def test_a_point_that_cannot_pack_is_not_run_again(scene_file, fake, tmp_path):
+    """A point whose FAILED says PackingError, with the same scene, fails again at once with that line (the same
+    scene and seed cannot pack on a second try); with another scene, or another failure, it runs again."""
+    out = tmp_path / "sweep"
+    pts = plan(scene_file, {"piston.speed_m_s": [0.3]}, seeds=1)
+    Sweep(pts, out, command=fake).run(jobs=1)
+    (out / "runs" / pts[0].label / "FAILED").write_text("PackingError: scene key bed.solid_fraction = 0.585: out of reach\n")
+    done = Sweep(plan(scene_file, {"piston.speed_m_s": [0.3]}, seeds=1), out, command=fake).run(jobs=1)
+    assert done[0].status == "failed" and done[0].error.startswith("PackingError: scene key bed.solid_fraction")
+    (out / "runs" / pts[0].label / "FAILED").write_text("Interrupted: SIGTERM\n")
+    done = Sweep(plan(scene_file, {"piston.speed_m_s": [0.3]}, seeds=1), out, command=fake).run(jobs=1)
+    assert done[0].error == "tubedem: boom"          # run again: the stand-in's own failure
+
+
 def test_the_same_sweep_on_a_dask_cluster(scene_file, fake, tmp_path):
     distributed = pytest.importorskip("dask.distributed")
     pts = plan(scene_file, {"piston.speed_m_s": [0.1, 0.2]}, seeds=1)

@@ -134,6 +134,14 @@ def _run_point(point: SweepPoint, run_dir: str, command: list[str]) -> SweepPoin
         point.status = "unstable" if point.summary.get("stable") is False else "skipped"
         return point
     scene_file = Path(str(out) + ".toml")
+    failed = out / "FAILED"
+    if failed.is_file() and scene_file.is_file() and scene_file.read_text() == point.scene_text:
+        first = (failed.read_text(errors="replace").strip().splitlines() or [""])[0]
+        if first.startswith(DETERMINISTIC_FAILURES):
+            # the same scene and seed cannot pack on a second try either: not run again (delete the run
+            # directory to try anyway); an interrupted or crashed point is
+            point.status, point.error = "failed", first
+            return point
     scene_file.write_text(point.scene_text)
     t0 = time.perf_counter()
     # started and registered at once, under the lock stop_running takes: a run whose child exists
@@ -158,6 +166,8 @@ def _run_point(point: SweepPoint, run_dir: str, command: list[str]) -> SweepPoin
         point.error = (stderr.strip().splitlines() or [f"exit status {proc.returncode}"])[-1]
     return point
 
+
+DETERMINISTIC_FAILURES = ("PackingError:",)     # FAILED first lines that the same inputs give again
 
 _RUNNING: set[subprocess.Popen] = set()        # the runs this process started (local executors)
 _LOCK = threading.Lock()                        # a run's start and registration, against stop_running
