@@ -81,7 +81,7 @@ def measure(name: str, summaries: list[dict]) -> dict:
                 "_deviator_over_p_behind", "_sideways_momentum_share", "_transverse_excess_kurtosis",
                 "_transverse_ks_normal_p", "_transverse_gamma_shape", "_transverse_ks_gamma_p", "_momentum_residual",
                 "_up_over_us", "_mean_flow_share_of_full_stress", "_share_minus_up_over_us", "wave_thickness_m",
-                "_transverse_ks_normal_statistic")
+                "_transverse_ks_normal_statistic", "wave_stress_over_momentum_rate", "wave_thickness_growth_m_s")
     else:
         for s in summaries:
             s["_mu_ratio"] = s["mu_mobilised"] / s["mu_w"]

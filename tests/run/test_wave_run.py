@@ -51,6 +51,11 @@ def test_front_speed_is_measured_and_meets_the_jump_conditions(shock_run):
     share = s["wave_mean_flow_flux_behind_pa"] / (s["wave_sigma_zz_behind_pa"] + s["wave_mean_flow_flux_behind_pa"])
     lo, hi = bounds("_share_minus_up_over_us")
     assert lo < share - up / us < hi
+    # Newton across a plane ahead of the piston: the contact stress plus the mean flow's flux carry the momentum
+    # the bed beyond it gains (no steady wave assumed; the old stress, the flux counted twice, reads 1 + up/Us)
+    lo, hi = bounds("wave_stress_over_momentum_rate")
+    assert lo < s["wave_stress_over_momentum_rate"] < hi
+    assert abs(s["wave_stress_over_momentum_rate"] - 1.0) < 0.5 * up / us
     # the bed behind the front moves with the piston, never faster
     lo, hi = bounds("_up_over_piston_minus_1")
     assert lo < up / 20.0 - 1 < min(hi, 0.0)

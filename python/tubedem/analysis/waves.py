@@ -51,6 +51,7 @@ def measured_jump_conditions(us_m_s: float, u_p_m_s: float, phi_ahead: float, de
 
 
 MIN_PLATEAU_SHARE = 0.1        # of the largest plateau, for a frame to carry a front
+END_PLATE_SHARE = 0.01         # of the stress at the plane: the end plate still unloaded, for the momentum balance
 
 
 class WaveResults(Results):
@@ -258,7 +259,8 @@ def stress_over_momentum_rate(slices, z_piston_m, used, *, density_kg_m3: float,
     dP/dt = -(sigma_zz + rho_s phi u_z^2) A + F_wall,z: the contact stress (virial plus the kinetic
     part about the mean flow) and the mean flow's own momentum flux, which the contact stress leaves
     out (``mean_flow_flux_pa``), at the plane; F_wall,z = P sum wall_shear dz below it (zero in a
-    frictionless tube; the end plate is left out, so frames with load on it are not ``used``). For
+    frictionless tube). The end plate's force is left out, so a frame enters only while the slices within
+    2 ``exclude_m`` of it (the slices start at the plate) carry under 1% of the stress at the plane. For
     every ``used`` frame k between two others the plane is the slice edge 2 ``exclude_m`` below the
     piston's face at frame k + 1, the rate a central difference, the stress and flux at the plane the
     mean of its two slices at frame k. Returned: the sum over those frames of the stress's impulse
@@ -273,7 +275,9 @@ def stress_over_momentum_rate(slices, z_piston_m, used, *, density_kg_m3: float,
     dz = np.diff(edges)
     phi_v = np.asarray(slices["solid_fraction"]) * np.nan_to_num(np.asarray(slices["vz_m_s"], dtype=float))
     shear = np.nan_to_num(np.asarray(slices["wall_shear_pa"])) if "wall_shear_pa" in slices else np.zeros_like(phi_v)
-    flux = np.asarray(slices["sigma_zz_pa"], dtype=float) + np.asarray(slices["mean_flow_flux_pa"], dtype=float)
+    sigma = np.asarray(slices["sigma_zz_pa"], dtype=float)
+    flux = sigma + np.asarray(slices["mean_flow_flux_pa"], dtype=float)
+    plate = max(1, int(np.searchsorted(edges, edges[0] + 2.0 * exclude_m, side="right")) - 1)   # slices at the plate
     impulse = gained = 0.0
     for k in np.nonzero(np.asarray(used, dtype=bool))[0]:
         if k == 0 or k + 1 >= t.size or not t[k + 1] > t[k - 1]:
@@ -285,6 +289,9 @@ def stress_over_momentum_rate(slices, z_piston_m, used, *, density_kg_m3: float,
         dt = t[k + 1] - t[k - 1]
         at_plane = 0.5 * (flux[k, s - 1] + flux[k, s])
         if not math.isfinite(at_plane):
+            continue
+        # the end plate's force is not in the balance: frames whose stress has reached it are left out
+        if np.nanmax(np.nan_to_num(sigma[k - 1:k + 2, :plate])) > END_PLATE_SHARE * at_plane:
             continue
         dp = density_kg_m3 * area_m2 * (np.sum(phi_v[k + 1, below] * dz[below]) - np.sum(phi_v[k - 1, below] * dz[below]))
         impulse += at_plane * area_m2 * dt
