@@ -38,6 +38,7 @@ from tubedem.scene import load  # noqa: E402
 from tubedem.study.sweep import Sweep, plan  # noqa: E402
 from tubedem.timestep import rayleigh_time_s  # noqa: E402
 from tubedem.io.atomic import write_json_atomic  # noqa: E402
+from harness import kept_once, provenance  # noqa: E402
 
 ENGINES = ("liggghts", "lammps")
 DEMO = ROOT / "inputs" / "scenes" / "default.toml"
@@ -173,6 +174,21 @@ def report(res):
                              f"{'yes' if q['within_combined_spread'] else 'no'} |")
         if ph["left_out"]:
             lines += ["", "Left out: " + "; ".join(f"{x['label']} ({x['status']})" for x in ph["left_out"])]
+        before = res.get("physics_before_contact_stress")
+        if before:
+            lines += ["", "## On the contact stress, against the stress before", "",
+                      "Means over the seeds on each engine: this file's, on the contact stress (the virial plus the kinetic "
+                      "part about each slice's mean flow), beside the previous file's, on the engines' stress with the "
+                      "mean flow's rho u^2 counted (LIGGGHTS' stress/atom at its default keywords, LAMMPS' NULL ke pair).", "",
+                      "| scene | quantity | LIGGGHTS before | LIGGGHTS now | LAMMPS before | LAMMPS now |", "|---|---|---|---|---|---|"]
+            for scene in ("demo", "zero_friction_shock"):
+                for key, q in ph[scene]["quantities"].items():
+                    b = (before.get(scene) or {}).get("quantities", {}).get(key)
+                    if not b:
+                        continue
+                    label, scale, unit = QUANTITIES.get(key, (key, 1.0, ""))
+                    lines.append(f"| {scene} | {label} | {fmt(b['liggghts'], scale)} | {fmt(q['liggghts'], scale)} | "
+                                 f"{fmt(b['lammps'], scale)} | {fmt(q['lammps'], scale)} |")
     tp = res.get("throughput")
     if tp:
         lines += ["", "## Throughput of the piston stage", "",
@@ -203,7 +219,10 @@ def main() -> int:
     path = ROOT / "bench" / "engines.json"
     res = json.loads(path.read_text()) if path.is_file() else {}
     if args.physics:
+        # the numbers on the stress before the contact stress (stress/atom and LAMMPS' NULL ke pair: the mean flow counted)
+        res["physics_before_contact_stress"] = kept_once(path, "physics_before_contact_stress", lambda old: old.get("physics"))
         res["physics"] = physics(args)
+        res["provenance"] = provenance(__file__, sys.argv[1:])
     if args.throughput:
         res["throughput"] = throughput(args)
     write_json_atomic(path, res, indent=1, default=str)
