@@ -211,6 +211,21 @@ def friction_claims():
             f"delta/(mu_w K) in {sum(bool(r['theory_inside']) for r in rows)} of {n}."]
 
 
+def seeds_shock_claims():
+    """The tests' small shock bed on the Benchmarks page, from bench/seeds.json."""
+    d = bench("seeds.json")
+    e, lo = d["shock"], d["shock_loose"]
+
+    def ms(x, k, fmt):
+        return f"{x[k]['mean']:{fmt}} ± {x[k]['sd']:{fmt.lstrip('+')}}"
+    return [f"Us = {ms(e, 'wave_speed_m_s', '.0f')} m/s, phi from {ms(e, 'wave_solid_fraction_ahead', '.3f')} ahead to "
+            f"{ms(e, 'wave_solid_fraction_behind', '.3f')} behind",
+            f"phi1 by {ms(e, '_phi1_minus_mass', '+.3f')}, sigma behind is {e['_sigma_over_momentum_minus_1']['mean']:.1%} ± "
+            f"{e['_sigma_over_momentum_minus_1']['sd']:.1%} above rho_s phi0 Us u_p",
+            f"The control-volume balance is {ms(e, 'wave_stress_over_momentum_rate', '.3f')}",
+            f"while its control-volume balance is {ms(lo, 'wave_stress_over_momentum_rate', '.3f')}"]
+
+
 def jammed_claims():
     je = bench("hugoniot_jammed.json")["jammed_exponent"]
     return [f"n = {je['n_measured']:.3f} [95% {je['n_measured_ci95'][0]:.3f}, {je['n_measured_ci95'][1]:.3f}]",
@@ -220,7 +235,7 @@ def jammed_claims():
             if je["n_predicted_ci95"][0] <= je["n_measured"] <= je["n_predicted_ci95"][1] else "the measured n lies outside"]
 
 
-@pytest.mark.parametrize("claim", cell_law_claims() + shock_cell_claims() + engines_claims() + jammed_claims() + hugoniot_long_claims() + hugoniot_loose_claims() + engines_table_claims() + engine_time_claims() + friction_claims())
+@pytest.mark.parametrize("claim", cell_law_claims() + shock_cell_claims() + engines_claims() + jammed_claims() + hugoniot_long_claims() + hugoniot_loose_claims() + engines_table_claims() + engine_time_claims() + friction_claims() + seeds_shock_claims())
 def test_the_docs_quote_their_bench(claim):
     claim = " ".join(claim.replace("+-", "-").split())
     assert claim in DOCS_FLAT, f"neither README nor docs/ says, as its bench does: {claim!r}"
