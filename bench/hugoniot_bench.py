@@ -36,7 +36,7 @@ from tubedem.study.hugoniot import fit_line, hugoniot, runs_of_sweep, write_hugo
 from tubedem.study.law import measure_law, run_points, stress_strain_exponent, write_law  # noqa: E402
 from tubedem.study.sweep import Sweep, plan  # noqa: E402
 from tubedem.io.atomic import write_json_atomic  # noqa: E402
-from harness import kept_once, reanalyse_runs  # noqa: E402
+from harness import kept_once, provenance, provenance_line, reanalyse_runs  # noqa: E402
 
 SPEEDS_M_S = (2.5, 5.0, 7.5, 10.0, 15.0, 20.0)
 
@@ -119,6 +119,7 @@ def main() -> int:
         h["jammed_exponent"] = jammed_exponent(h, finished)
     write_hugoniot(h, out, law)
     old_json = ROOT / "bench" / f"hugoniot{bed.suffix}.json"
+    h["provenance"] = provenance(__file__, sys.argv[1:])
     h["momentum_residual_before_state_zone"] = before_state_zone(old_json)
     h["momentum_residual_against_spreading"] = against_spreading(summaries)
     timing = {}
@@ -190,6 +191,7 @@ def structure_rows(summaries: list[dict]) -> list[str]:
 def write_report(bed, h, wall, seeds, failed, timing, structure=(), law_phi0=float("nan")) -> None:
     lf, pf = h["us_up_fit"], h["us_up_power_fit"]
     lines = [f"# A measured Hugoniot of glass beads: the {bed.name} bed", "",
+             *([provenance_line(h["provenance"]), ""] if h.get("provenance") else []),
              f"Measured by `bench/hugoniot_bench.py --bed {bed.name}` ({sum(p['runs'] for p in h['points'])} runs, {seeds} seeds a "
              f"speed; the runs took {wall / 60:.1f} min of wall time on this machine, their stages' sum) around "
              f"`bench/scenes/{bed.scene.name}`: {bed.about}. Us: the front at half the plateau pressure "

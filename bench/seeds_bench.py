@@ -24,7 +24,7 @@ sys.path.insert(0, str(ROOT / "tests"))
 from helpers import SMALL_SCENE  # noqa: E402
 from helpers.scenes import JANSSEN_SCENE, SHOCK_SCENE, UNLOAD_SCENE, regime_scene  # noqa: E402
 from tubedem.study.sweep import Sweep, plan  # noqa: E402
-from harness import reanalyse_runs  # noqa: E402
+from harness import provenance, provenance_line, reanalyse_runs  # noqa: E402
 from tubedem.io.atomic import write_json_atomic  # noqa: E402
 
 SCENES = {
@@ -266,11 +266,13 @@ def lammps_pairs(out: Path, seeds: int) -> dict:
 
 
 def write(report: dict, seeds: int) -> int:
-    write_json_atomic(ROOT / "bench" / "seeds.json", report, indent=1)
-    lines = ["# The seed spreads behind the tests' bounds", "",
+    prov = provenance(__file__, sys.argv[1:])
+    write_json_atomic(ROOT / "bench" / "seeds.json", {**report, "provenance": prov}, indent=1)
+    lines = ["# The seed spreads behind the tests' bounds", "", provenance_line(prov), "",
              f"Measured by `bench/seeds_bench.py` ({seeds} seeds a scene, finished runs reused): the engine tests' "
-             "scenes, each bound in the tests set from these numbers (mean plus three standard deviations unless the "
-             "test says otherwise). The seeds leave out the tests' own: they are 15486863 + 1000 k (a scene run before this "
+             "scenes, each bound in the tests computed from these numbers (tests/helpers/seedbounds.py: the 99% "
+             "prediction interval of one more seed, mean -+ t(0.995, n - 1) sd sqrt(1 + 1/n), one-sided where every "
+             "seed lies on one side, where the test says so). The seeds leave out the tests' own: they are 15486863 + 1000 k (a scene run before this "
              "rule, marked 'kept', holds the tests' seed among its six, and no per-seed values); a scene "
              "marked 'kept' was not run again: its numbers are an earlier run's, with the stress of that time.", ""]
     for name, r in report.items():
