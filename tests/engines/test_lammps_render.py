@@ -123,3 +123,22 @@ def test_hostile_strings_add_no_lammps_command(key):
             continue
         assert "PWNED" not in "\n".join(_commands(script))
         assert _commands(script) == _commands(render_piston(benign, values(benign))), key
+
+
+def test_render_engine_lammps_writes_the_piston_stage_and_refuses_what_lammps_cannot(tmp_path):
+    """``tubedem render --engine lammps``: in.piston.lmp, LAMMPS' own piston stage for the nominal bed (the
+    granular pair style, the scene's wall friction); a rectangular tube is refused in one line, exit 2, and
+    nothing is written."""
+    sc = tmp_path / "small.toml"
+    sc.write_text(SMALL_SCENE)
+    proc = run_cli("render", sc, "--engine", "lammps", "--out", tmp_path / "lmp")
+    assert proc.returncode == 0, proc.stderr
+    text = (tmp_path / "lmp" / "in.piston.lmp").read_text()
+    assert proc.stdout.strip() == str(tmp_path / "lmp" / "in.piston.lmp")
+    assert "pair_style granular" in text and "variable mu_wall            index 0.3" in text
+    assert not (tmp_path / "lmp" / "in.pour").exists()
+    rect = tmp_path / "rect.toml"
+    rect.write_text(SMALL_SCENE.replace("diameter_m = 0.006", 'section = "rectangle"\nwidth_x_m = 0.006'))
+    proc = run_cli("render", rect, "--engine", "lammps", "--out", tmp_path / "rect")
+    assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1 and "tube.section" in proc.stderr
+    assert not (tmp_path / "rect").exists()

@@ -112,6 +112,8 @@ def _cmd_render(args) -> int:
 
     scene = load(args.scene)
     out = Path(args.out)
+    if args.engine == "lammps":
+        return _render_lammps(scene, out)
     try:
         out.mkdir(parents=True, exist_ok=True)
         for stage, values in nominal_values(scene).items():
@@ -123,6 +125,24 @@ def _cmd_render(args) -> int:
         if isinstance(exc, BrokenPipeError):
             raise
         raise UserInputError(f"render --out {out}: cannot be written ({exc.strerror or exc})") from None
+    return 0
+
+
+def _render_lammps(scene, out: Path) -> int:
+    """The LAMMPS piston stage of a scene for its nominal bed, ``out``/in.piston.lmp (LAMMPS runs only the piston
+    stage: the bed comes from a LIGGGHTS packing or a Python generator); a scene it cannot express is refused."""
+    from tubedem.engines.lammps import check_scene, lammps_values, render_piston
+    from tubedem.engines.stages import nominal_values
+
+    check_scene(scene)                      # one line naming what LAMMPS cannot express, before anything is written
+    values = lammps_values(nominal_values(scene)["piston"], scene, scene.small_radius_m, scene.bed.length_m)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        path = out / "in.piston.lmp"
+        path.write_text(render_piston(scene, values))
+    except OSError as exc:
+        raise UserInputError(f"render --out {out}: cannot be written ({exc.strerror or exc})") from None
+    print(path)
     return 0
 
 
@@ -174,10 +194,13 @@ def build_parser() -> argparse.ArgumentParser:
     e = sub.add_parser("explain", help="which effects a scene turns on, why, and the LIGGGHTS commands they add")
     e.add_argument("scene", metavar="SCENE", help="scene TOML file")
     e.set_defaults(func=_cmd_explain)
-    g = sub.add_parser("render", help="write the stage scripts of a scene for its nominal bed")
+    g = sub.add_parser("render", help="write the stage scripts of a scene for its nominal bed (LIGGGHTS, or LAMMPS' piston stage)")
     g.add_argument("scene", metavar="SCENE", help="scene TOML file")
     g.add_argument("--out", default="inputs", metavar="DIR",
-                   help="directory for in.pour, in.perturb, in.piston and the include files inc.* (default inputs)")
+                   help="directory for in.pour, in.perturb, in.piston and the include files inc.* (default inputs); "
+                        "with --engine lammps, for in.piston.lmp")
+    g.add_argument("--engine", choices=("liggghts", "lammps"), default="liggghts",
+                   help="the engine whose scripts to write (default liggghts: every stage; lammps: the piston stage)")
     g.set_defaults(func=_cmd_render)
     s = sub.add_parser("schema", help="print every scene key (or, with --summary, every summary.json key) as a markdown table")
     s.add_argument("--summary", action="store_true", help="the keys of summary.json: unit, meaning, writer, when present")
