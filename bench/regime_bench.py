@@ -33,10 +33,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "python"))
 
 import tubedem  # noqa: E402
-from tubedem.errors import UserInputError  # noqa: E402
-from tubedem.study.law import measure_law, read_law_table, write_law  # noqa: E402
-from tubedem.study.predict import calibrate, predict  # noqa: E402
-from tubedem.study.regime import FLOOR_OF_PRELOAD, run_regime, summarise  # noqa: E402
+from tubedem.study.law import measure_law, write_law  # noqa: E402
+from tubedem.study.regime import FLOOR_OF_PRELOAD, regime_of_runs, summarise  # noqa: E402
 from tubedem.study.sweep import Sweep, plan  # noqa: E402
 from tubedem.io.atomic import write_json_atomic  # noqa: E402
 
@@ -73,23 +71,11 @@ def sweep(scene, speeds, seeds, out, jobs, strokes=False):
 
 
 def regime_of(runs, law_path, preload_pa=None, left=None):
-    """Every run against its calibrated continuum; a run the rules cannot measure goes to ``left``."""
-    table = read_law_table(law_path)
-    out, hist = [], []
-    for r in runs:
-        try:
-            cal, law = calibrate(r.summary, r.profiles, table, preload_pa=preload_pa)
-            pred = predict(r.summary, r.profiles, cal, law, n_cells=CELLS)
-            rr, h = run_regime(pred, r.profiles, r.summary)
-        except UserInputError as exc:
-            if left is not None:
-                left.append({"label": r.path.name, "status": "not measured", "error": str(exc)})
-            continue
-        out.append(rr)
-        wall = r.summary.get("stage_wall_time_s") or {}
-        hist.append({"run": r.path.name, "piston_speed_m_s": rr.piston_speed_m_s, "history": h,
-                     "calibration": pred["calibration"], "n_particles": r.summary.get("n_particles"),
-                     "wall_s": {k: wall.get(k) for k in ("generate", "preload", "piston", "analysis")}})
+    """Every run against its calibrated continuum (tubedem.study.regime.regime_of_runs, as `tubedem regime`);
+    a run the rules cannot measure goes to ``left``."""
+    out, hist, skipped = regime_of_runs(runs, law_path, preload_pa, n_cells=CELLS)
+    if left is not None:
+        left.extend(skipped)
     return out, hist
 
 

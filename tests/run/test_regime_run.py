@@ -34,7 +34,30 @@ def regimes(tmp_path_factory):
         run = tubedem.open_run(run_scene(_scene(u), root / f"u{u:g}", f"u{u:g}"))
         cal, law = calibrate(run.summary, run.profiles, table)
         out[u] = (run.summary, run_regime(predict(run.summary, run.profiles, cal, law), run.profiles, run.summary)[0])
+    out["root"] = root
     return out
+
+
+def test_the_regime_command_measures_a_sweep_as_the_library_does(regimes):
+    """`tubedem regime SWEEP_DIR --law FILE` on the two runs as a sweep: every run's leading front as
+    run_regime gives it, the summary on stdout, regime.json strict JSON."""
+    import json
+
+    from helpers import run_cli
+
+    root = regimes["root"]
+    (root / "sweep.csv").write_text("piston.speed_m_s,seed,run_dir,status\n1,15485863,u1/run,done\n16,15485863,u16/run,done\n")
+    proc = run_cli("regime", root, "--law", root / "law.json")
+    assert proc.returncode == 0, proc.stderr
+    digest = json.loads(proc.stdout)
+    assert digest["runs"] == 2 and digest["left_out"] == 0
+    got = {r["piston_speed_m_s"]: r for r in json.loads((root / "regime.json").read_text())["runs"]}
+    for u in (1.0, 16.0):
+        _, r = regimes[u]
+        assert got[u]["mach_lead_dem"] == pytest.approx(r.mach_lead_dem, rel=1e-9)
+        assert got[u]["mach_lead_continuum"] == pytest.approx(r.mach_lead_continuum, rel=1e-6)
+    proc = run_cli("regime", root / "u1", "--law", root / "law.json")
+    assert proc.returncode == 2 and "no sweep.csv" in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
 
 
 def test_the_bed_is_pressed_to_its_preload(regimes):

@@ -1,4 +1,4 @@
-"""The ``tubedem`` command line: run, pack, report, explain, render, schema, theory, study, sweep, cell, law, hugoniot, compare, export.
+"""The ``tubedem`` command line: run, pack, report, explain, render, schema, theory, study, sweep, cell, law, hugoniot, regime, compare, export.
 
 Every subcommand raises the exception of its outcome (``tubedem.errors``) and :func:`main` reports it
 through the one error path of ``tubedem.cli.common``: one line on stderr and the exit status of
@@ -212,6 +212,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub.choices["theory"].set_defaults(func=run_theory)
     add_study_parser(sub)          # sets its own func
     from tubedem.cli.hugoniot import add_hugoniot_parser
+    from tubedem.cli.regime import add_regime_parser
     from tubedem.cli.cell import add_cell_parser
     from tubedem.cli.law import add_law_parser
     from tubedem.cli.sweep import add_sweep_parser
@@ -223,6 +224,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_cell_parser(sub)
     add_law_parser(sub)
     add_hugoniot_parser(sub)
+    add_regime_parser(sub)
     add_compare_parser(sub)
     add_export_parser(sub)
     return ap

@@ -26,7 +26,7 @@ from tubedem.errors import UserInputError
 from tubedem.geometry import PistonMotion
 from tubedem.study.predict import FRONT_WINDOW_D, leading_front
 
-__all__ = ["RunRegime", "run_regime", "critical_mach", "summarise", "wall_heating", "FLOOR_OF_PRELOAD"]
+__all__ = ["RunRegime", "run_regime", "regime_of_runs", "critical_mach", "summarise", "wall_heating", "FLOOR_OF_PRELOAD"]
 
 FLOOR_OF_PRELOAD = 0.25     # the front's foot: the farthest slice carrying this share of the preload's axial stress
 ZERO_LOAD_FLOOR_PA = 2.5e4  # the same floor on a bed at zero load
@@ -266,3 +266,28 @@ def summarise(runs: list[RunRegime]) -> dict:
                                      "rule": "(phi1 - phi0)/phi1, phi1 behind the front at the DEM's M_crit"},
             "dem_over_hill_kapila": ratio(at), "continuum_over_hill_kapila": ratio(con["mach_crit"]),
             "dem_friction_wave_over_hill_kapila": ratio(dem["mach_crit_friction_wave"])}
+
+
+def regime_of_runs(runs, law_path, preload_pa: float | None = None, n_cells: int = 1500):
+    """Every run (:class:`tubedem.api.RunResult`) against the continuum calibrated on it with the bed's law
+    (``law_path``, `tubedem law`): (the runs' :class:`RunRegime`, their front histories, and the runs the
+    rules cannot measure, each with its one-line reason)."""
+    from tubedem.study.rate_law import read_law_table
+    from tubedem.study.predict import calibrate, predict
+
+    table = read_law_table(law_path)
+    out, hist, left = [], [], []
+    for r in runs:
+        try:
+            cal, law = calibrate(r.summary, r.profiles, table, preload_pa=preload_pa)
+            pred = predict(r.summary, r.profiles, cal, law, n_cells=n_cells)
+            rr, h = run_regime(pred, r.profiles, r.summary)
+        except UserInputError as exc:
+            left.append({"label": r.path.name, "status": "not measured", "error": str(exc)})
+            continue
+        out.append(rr)
+        wall = r.summary.get("stage_wall_time_s") or {}
+        hist.append({"run": r.path.name, "piston_speed_m_s": rr.piston_speed_m_s, "history": h,
+                     "calibration": pred["calibration"], "n_particles": r.summary.get("n_particles"),
+                     "wall_s": {k: wall.get(k) for k in ("generate", "preload", "piston", "analysis")}})
+    return out, hist, left

@@ -1,0 +1,53 @@
+"""The ``tubedem regime`` command: Hill & Kapila's regimes over a piston-speed sweep (``tubedem.study.regime``).
+
+``tubedem regime SWEEP_DIR --law FILE [--out FILE]`` holds every finished run of the sweep against the
+full continuum calibrated on it (`tubedem theory predict`'s calibration, with the bed's compaction law
+from `tubedem law`), measures the leading front on both sides by one rule (its late speed over the
+bed's sound speed, its amplitude, its decay in t~), and writes the runs and the sweep's summary
+(the critical piston Mach number where the friction-wave branch reaches the sound speed, from the
+DEM and from the continuum) to FILE (default SWEEP_DIR/regime.json); the summary goes to stdout.
+"""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from tubedem.io.atomic import json_text
+
+
+def add_regime_parser(subparsers):
+    s = subparsers.add_parser("regime", help="Hill & Kapila's regimes of a piston-speed sweep: the leading front, "
+                                             "DEM against the calibrated continuum, and the critical speed")
+    s.add_argument("sweep_dir", metavar="SWEEP_DIR", help="the --out of `tubedem sweep SCENE --param piston.speed_m_s ...`")
+    s.add_argument("--law", required=True, metavar="FILE", help="the bed's compaction_law.json (`tubedem law`)")
+    s.add_argument("--preload-pa", type=float, metavar="PA",
+                   help="Pa, the preload the bed was pressed to (default: the runs' own preload_stress_pa)")
+    s.add_argument("--out", metavar="FILE", help="the runs and the summary as JSON (default SWEEP_DIR/regime.json)")
+    s.set_defaults(func=run_regime_command)
+    return s
+
+
+def run_regime_command(args) -> int:
+    import tubedem
+    from tubedem.errors import UserInputError
+    from tubedem.io.atomic import write_json_atomic
+    from tubedem.study.regime import regime_of_runs, summarise
+    from tubedem.study.sweep import finished_run_dirs
+
+    if not Path(args.law).is_file():
+        raise UserInputError(f"--law {args.law}: not found (allowed: a compaction_law.json from `tubedem law`)")
+    runs = [tubedem.open_run(d) for d in finished_run_dirs(args.sweep_dir)]
+    if not runs:
+        raise UserInputError(f"sweep directory {args.sweep_dir}: no finished run")
+    regimes, _, left = regime_of_runs(runs, args.law, args.preload_pa)
+    if not regimes:
+        raise UserInputError(f"sweep directory {args.sweep_dir}: no run could be measured ({left[0]['error']})")
+    summary = summarise(regimes) if len({r.piston_speed_m_s for r in regimes}) >= 2 else None
+    out = Path(args.out) if args.out else Path(args.sweep_dir) / "regime.json"
+    try:
+        write_json_atomic(out, {"summary": summary, "runs": [r.as_dict() for r in regimes], "left_out": left}, indent=1)
+    except OSError as exc:
+        raise UserInputError(f"--out {out}: cannot be written ({exc.strerror or exc})") from None
+    print(out, file=sys.stderr)
+    print(json_text({"runs": len(regimes), "left_out": len(left), "summary": summary}, indent=2))
+    return 0
