@@ -6,11 +6,11 @@ at 0.45 compacted to 0.55 the friction per unit wall stress would rise by 22%. A
 follows Coulomb's law, tau = mu_w sigma_n at every contact that slides, whatever the packing. Around
 bench/scenes/wall_phi.toml (a loose bed at phi0 = 0.45, mu_w = 0.3, pressed to 1 MPa while it slides
 along the wall), --seeds packing seeds through the sweep machinery. From every frame's slices that
-slide (|v_z| above a tenth of the piston speed, the wall loaded, two grain diameters clear of the
-piston and the end plate) the slices are binned by phi (0.01 wide); per bin the mobilised ratio is
-sum(wall shear) / sum(wall normal) / mu_w. Per seed a weighted line ratio = a + b (phi/phi0 - 1) over
-the bins: b/a = 1 is Hill & Kapila's weighting, b/a = 0 Coulomb's. Writes bench/WALL_PHI.md and
-bench/wall_phi.json.
+slide (|v_z| above a share of the piston speed: a tenth, and half for the slices that move with the
+piston; the wall loaded; two grain diameters clear of the piston and the end plate) the slices are
+binned by phi (0.01 wide); per bin the mobilised ratio is sum(wall shear) / sum(wall normal) / mu_w.
+Per seed the exponent n of ratio ~ phi^n, a weighted line in log-log over the bins: n = 1 is Hill &
+Kapila's weighting, n = 0 Coulomb's. Writes bench/WALL_PHI.md and bench/wall_phi.json.
 
 Usage: .venv/bin/python bench/wall_phi_bench.py [--seeds 3] [--jobs 1] [--out results/wall_phi]
 """
@@ -32,12 +32,13 @@ from tubedem.study.sweep import Sweep, plan  # noqa: E402
 
 SCENE = ROOT / "bench" / "scenes" / "wall_phi.toml"
 BIN = 0.01                 # width of a phi bin
-SLIDING = 0.1              # |v_z| over the piston speed above which a slice slides along the wall
+SLIDINGS = (0.1, 0.5)      # |v_z| over the piston speed above which a slice slides along the wall
 LOADED = 0.02              # wall normal stress over the frame's largest, above which a slice counts
 
 
-def bins_of_run(run_dir: Path) -> dict:
-    """phi bin centre -> (sum wall shear, sum wall normal, slices) over the run's sliding, loaded slices."""
+def bins_of_run(run_dir: Path, sliding: float) -> dict:
+    """phi bin centre -> (sum wall shear, sum wall normal, slices) over the run's loaded slices that slide
+    faster than ``sliding`` times the piston speed."""
     run = tubedem.open_run(run_dir)
     p, s = run.profiles, run.summary
     d, u, mu_w = s["particle_diameter_m"], s["piston_speed_m_s"], s["mu_w"]
@@ -48,7 +49,7 @@ def bins_of_run(run_dir: Path) -> dict:
         if not np.isfinite(wn).any() or np.nanmax(wn) <= 0:
             continue
         ok = ((x >= 2 * d) & (p.z_m >= 2 * d) & np.isfinite(wn) & np.isfinite(ws) & np.isfinite(vz)
-              & (wn > LOADED * np.nanmax(wn)) & (np.abs(vz) > SLIDING * u))
+              & (wn > LOADED * np.nanmax(wn)) & (np.abs(vz) > sliding * u))
         for b, sh, nn in zip(np.round(phi[ok] / BIN) * BIN, ws[ok], wn[ok]):
             key = round(float(b), 4)
             a = out.setdefault(key, [0.0, 0.0, 0])
@@ -59,16 +60,25 @@ def bins_of_run(run_dir: Path) -> dict:
 
 
 def fit_seed(b: dict, min_slices: int) -> dict | None:
-    """Weighted line ratio = a + b (phi/phi0 - 1) over the bins with at least ``min_slices`` slices."""
+    """The exponent n of ratio ~ phi^n: a line in log-log over the bins with at least ``min_slices`` slices,
+    weighted by the square root of their wall load."""
     rows = [(phi, sh / nn / b["mu_w"], nn) for phi, (sh, nn, n) in b["bins"].items() if n >= min_slices and nn > 0]
+    rows = [r for r in rows if r[1] > 0]
     if len(rows) < 3:
         return None
     phi, ratio, w = (np.array(v) for v in zip(*rows))
-    x = phi / b["phi0"] - 1.0
-    slope, intercept = np.polyfit(x, ratio, 1, w=np.sqrt(w / w.max()))
-    return {"intercept": float(intercept), "slope": float(slope), "relative_slope": float(slope / intercept),
-            "phi_range": [float(phi.min()), float(phi.max())],
+    n, c = np.polyfit(np.log(phi), np.log(ratio), 1, w=np.sqrt(w / w.max()))
+    return {"exponent": float(n), "phi_range": [float(phi.min()), float(phi.max())],
             "ratio_by_phi": {f"{p:.2f}": float(r) for p, r in zip(phi, ratio)}}
+
+
+def summary_of(fits: list[float]) -> dict:
+    m, sd = mean_sd(fits)
+    n = len(fits)
+    from scipy import stats
+
+    half = float(stats.t.ppf(0.975, n - 1)) * sd / math.sqrt(n) if n >= 2 else math.nan
+    return {"mean": m, "sd": sd, "ci95": [m - half, m + half] if n >= 2 else None, "n": n}
 
 
 def main() -> int:
@@ -81,44 +91,44 @@ def main() -> int:
     out = Path(args.out)
     done = Sweep(plan(SCENE, {"friction.tube_wall": [0.3]}, args.seeds), out).run(
         jobs=args.jobs, echo=lambda m: print(m, file=sys.stderr))
-    runs = [(p.seed, bins_of_run(out / "runs" / p.label)) for p in done
-            if p.status in ("done", "skipped") and (p.summary or {}).get("stable") is not False]
-    fits = [(seed, fit_seed(b, args.min_slices)) for seed, b in runs]
-    fits = [(seed, f) for seed, f in fits if f is not None]
-    rel = [f["relative_slope"] for _, f in fits]
-    m, sd = mean_sd(rel)
-    n = len(rel)
-    half = (float(__import__("scipy.stats").stats.t.ppf(0.975, n - 1)) * sd / math.sqrt(n)) if n >= 2 else math.nan
+    finished = [p for p in done if p.status in ("done", "skipped") and (p.summary or {}).get("stable") is not False]
+    by_sliding = {}
+    for sliding in SLIDINGS:
+        runs = [(p.seed, bins_of_run(out / "runs" / p.label, sliding)) for p in finished]
+        fits = [(seed, fit_seed(b, args.min_slices)) for seed, b in runs]
+        fits = [(seed, f) for seed, f in fits if f is not None]
+        by_sliding[f"{sliding:g}"] = {"per_seed": [{"seed": seed, **f} for seed, f in fits],
+                                      "exponent": summary_of([f["exponent"] for _, f in fits]),
+                                      "bins": {str(seed): {f"{k:.2f}": v for k, v in b["bins"].items()} for seed, b in runs}}
     result = {"provenance": provenance(__file__, sys.argv[1:]), "scene": str(SCENE.relative_to(ROOT)),
-              "seeds": [seed for seed, _ in fits], "left_out": [p.label for p in done if p.status not in ("done", "skipped")],
-              "bin": BIN, "sliding_over_piston_speed": SLIDING, "loaded_share": LOADED, "min_slices": args.min_slices,
-              "per_seed": [{"seed": seed, **f} for seed, f in fits],
-              "relative_slope": {"mean": m, "sd": sd, "ci95": [m - half, m + half] if n >= 2 else None, "n": n},
-              "hill_kapila_relative_slope": 1.0, "coulomb_relative_slope": 0.0,
-              "bins": {str(seed): {f"{k:.2f}": v for k, v in b["bins"].items()} for seed, b in runs}}
+              "seeds": [p.seed for p in finished], "left_out": [p.label for p in done if p not in finished],
+              "bin": BIN, "loaded_share": LOADED, "min_slices": args.min_slices, "by_sliding": by_sliding,
+              "hill_kapila_exponent": 1.0, "coulomb_exponent": 0.0}
     write_bench("wall_phi", result, report)
     return 0
 
 
 def report(r: dict) -> str:
-    rs = r["relative_slope"]
     lines = ["# Wall friction against the solid fraction: Hill & Kapila's phi/phi0 or Coulomb's", "",
              provenance_line(r["provenance"]), "",
              f"`bench/wall_phi_bench.py` around `{r['scene']}`: a loose bed (phi0 = 0.45, glass at 6.3 GPa, D = 8 d, "
              "mu_w = 0.3) pressed at 0.5 m/s to 1 MPa while it slides along the wall. Every frame's sliding slices "
-             f"(|v_z| above {r['sliding_over_piston_speed']:g} of the piston speed, wall normal above "
-             f"{r['loaded_share']:g} of the frame's largest, two diameters clear of the piston and the end plate) are "
-             f"binned by phi ({r['bin']:g} wide); per bin the mobilised ratio is sum(wall shear) / sum(wall normal) / mu_w. "
-             f"Per seed a line ratio = a + b (phi/phi0 - 1), weighted by the bins' wall load, over the bins with at least "
-             f"{r['min_slices']} slices: Hill & Kapila's tau = mu_w (phi/phi0) sigma_n has b/a = 1 (a 22% rise from 0.45 "
-             "to 0.55), Coulomb's tau = mu_w sigma_n b/a = 0.", "",
-             "| seed | phi range of the bins | ratio a at phi0 | b/a | ratio by phi bin |", "|---|---|---|---|---|"]
-    for s in r["per_seed"]:
-        lines.append(f"| {s['seed']} | {s['phi_range'][0]:.2f}-{s['phi_range'][1]:.2f} | {s['intercept']:.3f} | "
-                     f"{s['relative_slope']:+.3f} | " + ", ".join(f"{k}: {v:.3f}" for k, v in s["ratio_by_phi"].items()) + " |")
-    ci = rs["ci95"]
-    lines += ["", f"b/a over {rs['n']} seeds: {rs['mean']:+.3f} ± {rs['sd']:.3f}"
-              + (f" [95% {ci[0]:+.3f}, {ci[1]:+.3f}]" if ci else "") + " (Hill & Kapila 1, Coulomb 0)."]
+             f"(|v_z| above the share of the piston speed each table names, wall normal above {r['loaded_share']:g} of the "
+             f"frame's largest, two diameters clear of the piston and the end plate) are binned by phi ({r['bin']:g} wide); "
+             "per bin the mobilised ratio is sum(wall shear) / sum(wall normal) / mu_w. Per seed the exponent n of "
+             f"ratio ~ phi^n, a line in log-log weighted by the bins' wall load, over the bins with at least {r['min_slices']} "
+             "slices: Hill & Kapila's tau = mu_w (phi/phi0) sigma_n has n = 1 (a 22% rise from 0.45 to 0.55), Coulomb's "
+             "tau = mu_w sigma_n at every sliding contact n = 0."]
+    for sliding, b in r["by_sliding"].items():
+        e = b["exponent"]
+        lines += ["", f"## Slices sliding faster than {sliding} of the piston speed", "",
+                  "| seed | phi range of the bins | n | mu_mob / mu_w by phi bin |", "|---|---|---|---|"]
+        for s in b["per_seed"]:
+            lines.append(f"| {s['seed']} | {s['phi_range'][0]:.2f}-{s['phi_range'][1]:.2f} | {s['exponent']:.2f} | "
+                         + ", ".join(f"{k}: {v:.3f}" for k, v in s["ratio_by_phi"].items()) + " |")
+        ci = e["ci95"]
+        lines += ["", f"n over {e['n']} seeds: {e['mean']:.2f} ± {e['sd']:.2f}"
+                  + (f" [95% {ci[0]:.2f}, {ci[1]:.2f}]" if ci else "") + " (Hill & Kapila 1, Coulomb 0)."]
     if r["left_out"]:
         lines += ["", "Left out: " + ", ".join(r["left_out"])]
     return "\n".join(lines) + "\n"

@@ -226,6 +226,17 @@ def seeds_shock_claims():
             f"while its control-volume balance is {ms(lo, 'wave_stress_over_momentum_rate', '.3f')}"]
 
 
+def wall_phi_claims():
+    """The wall-friction exponent on the Benchmarks page, from bench/wall_phi.json."""
+    w = bench("wall_phi.json")["by_sliding"]
+
+    def n(k):
+        e = w[k]["exponent"]
+        return f"{e['mean']:.2f} ± {e['sd']:.2f} [95% {e['ci95'][0]:.2f}, {e['ci95'][1]:.2f}]"
+    return [f"as phi^n with n = {n('0.1')} over the slices sliding faster than a tenth of the piston speed, {n('0.5')} "
+            "over those faster than half of it"]
+
+
 def jammed_claims():
     je = bench("hugoniot_jammed.json")["jammed_exponent"]
     return [f"n = {je['n_measured']:.3f} [95% {je['n_measured_ci95'][0]:.3f}, {je['n_measured_ci95'][1]:.3f}]",
@@ -235,7 +246,7 @@ def jammed_claims():
             if je["n_predicted_ci95"][0] <= je["n_measured"] <= je["n_predicted_ci95"][1] else "the measured n lies outside"]
 
 
-@pytest.mark.parametrize("claim", cell_law_claims() + shock_cell_claims() + engines_claims() + jammed_claims() + hugoniot_long_claims() + hugoniot_loose_claims() + engines_table_claims() + engine_time_claims() + friction_claims() + seeds_shock_claims())
+@pytest.mark.parametrize("claim", cell_law_claims() + shock_cell_claims() + engines_claims() + jammed_claims() + hugoniot_long_claims() + hugoniot_loose_claims() + engines_table_claims() + engine_time_claims() + friction_claims() + seeds_shock_claims() + wall_phi_claims())
 def test_the_docs_quote_their_bench(claim):
     claim = " ".join(claim.replace("+-", "-").split())
     assert claim in DOCS_FLAT, f"neither README nor docs/ says, as its bench does: {claim!r}"
