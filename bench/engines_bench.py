@@ -186,7 +186,9 @@ def report(res):
                     b = (before.get(scene) or {}).get("quantities", {}).get(key)
                     if not b:
                         continue
-                    label, scale, unit = QUANTITIES.get(key, (key, 1.0, ""))
+                    label, scale, unit = {**QUANTITIES, "wave_speed_m_s": ("Us", 1.0, "m/s"),
+                                          "wave_sigma_zz_behind_pa": ("sigma_zz behind", 1e-6, "MPa")}.get(key, (key, 1.0, ""))
+                    label = f"{label} ({unit})" if unit else label
                     lines.append(f"| {scene} | {label} | {fmt(b['liggghts'], scale)} | {fmt(q['liggghts'], scale)} | "
                                  f"{fmt(b['lammps'], scale)} | {fmt(q['lammps'], scale)} |")
     tp = res.get("throughput")

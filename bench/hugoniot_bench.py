@@ -294,7 +294,7 @@ def against_spreading(summaries: list[dict]) -> dict | None:
 def steadiness_section(h: dict) -> list[str]:
     """Per speed: the momentum residual now and before the reading zone moved, and what says whether the wave
     is steady (up over the piston speed, the front's thickness growth over Us) and whether the contact stress
-    carries the bed's momentum (sigma_zz next to the piston over the stress of the bed's momentum rate)."""
+    carries the bed's momentum (the control-volume balance across a plane ahead of the piston)."""
     pts = [p for p in h["points"] if "stress_over_momentum_rate" in p]
     if not pts:
         return []
@@ -309,7 +309,8 @@ def steadiness_section(h: dict) -> list[str]:
            "one 10-90% thickness behind the front's half point), and before that change (to 2 mm behind the half point, "
            "where a thick front's upper rise was read as the state); up over the piston speed (1 when the compacted bed "
            "moves with the piston); the growth of the front's 10-90% thickness over Us (0 for a steady front); and "
-           "the momentum balance of the bed below a plane 2 slices ahead of the piston: the impulse of the contact "
+           "the momentum balance of the bed below a plane two exclusion lengths (4 slices) ahead of the piston: the "
+           "impulse of the contact "
            "stress plus the mean flow's flux rho u^2 across the plane over the momentum the bed below it gains (from "
            "the slices' velocities; tubedem.analysis.waves.stress_over_momentum_rate), minus 1. This one needs no "
            "steady wave: it tests the contact stress against Newton's law.", "",

@@ -126,8 +126,8 @@ def before_section(rows: list[dict], before: dict | None) -> list[str]:
            "Per point, means over the seeds: this file's numbers, on the contact stress (the virial plus the kinetic "
            "part about each slice's mean flow), beside the previous file's, on LIGGGHTS' stress/atom at its default "
            "keywords (the mean flow's rho u^2 counted; the same scenes and seeds).", "",
-           "| family | mu_w | D/d | section | K before | K now | mu_mob/mu_w before | now | l_fit/l_theory - 1 before | now |",
-           "|---|---|---|---|---|---|---|---|---|---|"]
+           "| family | mu_w | mu_p | D/d | section | K before | K now | mu_mob/mu_w before | now | l_fit/l_theory - 1 before | now |",
+           "|---|---|---|---|---|---|---|---|---|---|---|"]
     for key, g in by_point(rows).items():
         if key not in old:
             continue
@@ -135,7 +135,7 @@ def before_section(rows: list[dict], before: dict | None) -> list[str]:
         k0, k1 = m(old[key], lambda r: r["K"]), m(g, lambda r: r["K"])
         r0, r1 = m(old[key], lambda r: r["mu_mob"] / r["mu_w"]), m(g, lambda r: r["mu_mob"] / r["mu_w"])
         e0, e1 = m(old[key], lambda r: r["l_fit"] / r["l_theory"] - 1), m(g, lambda r: r["l_fit"] / r["l_theory"] - 1)
-        out.append(f"| {key[0]} | {key[1]:g} | {key[3]} | {key[4]} | {k0:.4f} | {k1:.4f} | {r0:.4f} | {r1:.4f} | "
+        out.append(f"| {key[0]} | {key[1]:g} | {key[2]:g} | {key[3]} | {key[4]} | {k0:.4f} | {k1:.4f} | {r0:.4f} | {r1:.4f} | "
                    f"{e0:+.4f} | {e1:+.4f} |")
     return out
 

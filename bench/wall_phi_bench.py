@@ -75,6 +75,8 @@ def fit_seed(b: dict, min_slices: int) -> dict | None:
 def summary_of(fits: list[float]) -> dict:
     m, sd = mean_sd(fits)
     n = len(fits)
+    if m is None:
+        raise SystemExit("wall_phi_bench: no seed gave three phi bins to fit; see the runs under --out")
     from scipy import stats
 
     half = float(stats.t.ppf(0.975, n - 1)) * sd / math.sqrt(n) if n >= 2 else math.nan

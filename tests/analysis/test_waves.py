@@ -162,8 +162,9 @@ def test_the_stress_over_momentum_rate_is_one_for_newton_and_wrong_for_a_wrong_s
     """A steady wave: every slice carries the contact stress rho_s phi0 Us u (the jump condition holds at
     every point of a steady profile) and the mean flow's flux rho_s phi u^2. The momentum the bed below a
     plane gains is what both carry across it: ratio 1. The mean flow counted twice (LIGGGHTS' default
-    stress/atom plus the flux) reads 1 + up/(Us - up) = 1.14, a doubled contact stress 1.875, and a wall
-    shear tau that the stress does not carry lowers it to the share of the momentum the plane brings."""
+    stress/atom plus the flux) reads (sigma + 2 rho phi1 u^2)/(sigma + rho phi1 u^2) = 1 + up/Us = 1.125, a
+    doubled contact stress 1.875, and a wall shear tau that the stress does not carry lowers it to the share
+    of the momentum the plane brings."""
     from tubedem.analysis.waves import stress_over_momentum_rate
 
     res, z_p, phi1 = synthetic(n_frames=40, width=0.002, ramp=True)
@@ -184,7 +185,7 @@ def test_the_stress_over_momentum_rate_is_one_for_newton_and_wrong_for_a_wrong_s
         return stress_over_momentum_rate(res, z_p, tr.results.used, **kw)
 
     assert ratio(contact) == pytest.approx(1.0, rel=0.02)
-    assert ratio(contact + flux) == pytest.approx(1.0 + UP / (US - UP), rel=0.02)
+    assert ratio(contact + flux) == pytest.approx(1.0 + UP / US, rel=5e-3)
     assert ratio(2 * contact) == pytest.approx((2 + UP / (US - UP)) / (1 + UP / (US - UP)), rel=0.02)
     # a wall shear of 1% of the stress per slice over the moving bed: F_wall = tau P L over the plane's share
     tau = 0.01 * RHO * PHI0 * US * UP
@@ -194,3 +195,26 @@ def test_the_stress_over_momentum_rate_is_one_for_newton_and_wrong_for_a_wrong_s
     expected = 1.0 / (1.0 + np.mean(tau * perimeter * moving[k]) / (RHO * PHI0 * US * UP * (1 + UP / (US - UP)) * area))
     assert ratio(contact, shear) == pytest.approx(expected, rel=0.03)
     assert ratio(contact, shear) < 0.97          # the walls hold 4% of it here
+
+
+
+def test_the_momentum_balance_leaves_out_frames_that_load_the_end_plate_and_walls_it_cannot_see():
+    """Frames are handed over (all of them) while the front runs into the end plate, whose force the balance
+    does not hold: those whose stress has reached the plate are left out, so the steady wave still reads 1
+    (with them it would not). A frictional tube whose wall forces were not dumped gives NaN, not a balance
+    without its walls."""
+    from tubedem.analysis.waves import stress_over_momentum_rate
+
+    res, z_p, phi1 = synthetic(n_frames=60, width=0.002, ramp=True, t_end=320e-6)     # the front reaches z = 0
+    edges = np.asarray(res.edges_m)
+    below = np.clip((z_p[:, None] - edges[None, :-1]) / DZ, 0.0, 1.0)
+    res["solid_fraction"] = res["solid_fraction"] * below
+    u = -res["vz_m_s"]
+    res["sigma_zz_pa"] = RHO * PHI0 * US * u
+    res["mean_flow_flux_pa"] = RHO * res["solid_fraction"] * u ** 2
+    every = np.ones(len(res.times), bool)
+    kw = dict(density_kg_m3=RHO, area_m2=7.85e-5, perimeter_m=0.0314, exclude_m=2 * DZ)
+    assert stress_over_momentum_rate(res, z_p, every, **kw) == pytest.approx(1.0, rel=0.02)
+    reached = np.nonzero(res["sigma_zz_pa"][:, 0] > 0)[0]
+    assert reached.size > 10                          # the test has frames at the plate to leave out
+    assert np.isnan(stress_over_momentum_rate(res, z_p, every, wall_friction=0.3, **kw))

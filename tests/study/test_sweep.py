@@ -11,6 +11,7 @@ import subprocess
 import sys
 import textwrap
 import time
+from pathlib import Path
 
 import pytest
 
@@ -134,6 +135,12 @@ def test_a_point_that_cannot_pack_is_not_run_again(scene_file, fake, tmp_path):
     (out / "runs" / pts[0].label / "FAILED").write_text("PackingError: scene key bed.solid_fraction = 0.585: out of reach\n")
     done = Sweep(plan(scene_file, {"piston.speed_m_s": [0.3]}, seeds=1), out, command=fake).run(jobs=1)
     assert done[0].status == "failed" and done[0].error.startswith("PackingError: scene key bed.solid_fraction")
+    other = plan(scene_file, {"piston.speed_m_s": [0.3]}, seeds=1, fixed={"numerics.processes": 1})
+    assert other[0].label == pts[0].label and other[0].scene_text != pts[0].scene_text
+    done = Sweep(other, out, command=fake).run(jobs=1)
+    assert done[0].error == "tubedem: boom"          # another scene at the same point: run again
+    (out / "runs" / pts[0].label / "FAILED").write_text("PackingError: scene key bed.solid_fraction = 0.585: out of reach\n")
+    Path(str(out / "runs" / pts[0].label) + ".toml").write_text(pts[0].scene_text)
     (out / "runs" / pts[0].label / "FAILED").write_text("Interrupted: SIGTERM\n")
     done = Sweep(plan(scene_file, {"piston.speed_m_s": [0.3]}, seeds=1), out, command=fake).run(jobs=1)
     assert done[0].error == "tubedem: boom"          # run again: the stand-in's own failure

@@ -74,7 +74,8 @@ class WaveTracker(FrameAnalysis):
     (they feel the piston face), and a frame enters the Us fit only when its front is at least
     ``exclude_m`` ahead of the piston and behind ``end_z_m + exclude_m`` (the end plate at ``end_z_m``).
     The state behind (phi, up, sigma_zz) is read past the rise: from ``exclude_m`` off the piston to
-    one 10-90% thickness (at least ``exclude_m``) behind the front's half point.
+    one 10-90% thickness (at least ``exclude_m``) behind the front (its point at ``level``, the half
+    point by default); a frame whose front is still closer to the piston than that adds nothing to it.
     """
 
     results_class = WaveResults
@@ -250,7 +251,7 @@ class WaveTracker(FrameAnalysis):
 
 
 def stress_over_momentum_rate(slices, z_piston_m, used, *, density_kg_m3: float, area_m2: float,
-                              perimeter_m: float, exclude_m: float) -> float:
+                              perimeter_m: float, exclude_m: float, wall_friction: float = 0.0) -> float:
     """The momentum flux the slices' stress carries across a plane, over the momentum the bed beyond it gains.
 
     For a plane z_s fixed between two frames, the bed below it (toward the end plate) has the axial
@@ -266,10 +267,15 @@ def stress_over_momentum_rate(slices, z_piston_m, used, *, density_kg_m3: float,
     mean of its two slices at frame k. Returned: the sum over those frames of the stress's impulse
     over the sum of the momentum gained, 1 when the stress is the bed's momentum flux. As impulses it
     is not thrown by a loose bed's frame-to-frame jolts; it assumes no steady wave, and it holds
-    where the bed near the piston still accelerates. NaN without velocities or enough frames."""
+    where the bed near the piston still accelerates. Gravity is left out (the end plate carries the bed's
+    weight before the front arrives). NaN without velocities or enough frames, and for a frictional tube
+    (``wall_friction`` > 0) whose wall forces are not in the slices."""
     need = ("vz_m_s", "sigma_zz_pa", "mean_flow_flux_pa", "solid_fraction")
     if any(k not in slices for k in need):
         return math.nan
+    walls_read = "wall_shear_pa" in slices and np.isfinite(np.asarray(slices["wall_shear_pa"], dtype=float)).any()
+    if wall_friction > 0 and not walls_read:
+        return math.nan                      # a frictional tube whose wall forces were not dumped: no balance
     t = np.asarray(slices.times, dtype=float)
     edges = np.asarray(slices.edges_m, dtype=float)
     dz = np.diff(edges)

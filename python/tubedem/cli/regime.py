@@ -21,7 +21,8 @@ def add_regime_parser(subparsers):
     s.add_argument("sweep_dir", metavar="SWEEP_DIR", help="the --out of `tubedem sweep SCENE --param piston.speed_m_s ...`")
     s.add_argument("--law", required=True, metavar="FILE", help="the bed's compaction_law.json (`tubedem law`)")
     s.add_argument("--preload-pa", type=float, metavar="PA",
-                   help="Pa, the preload the bed was pressed to (default: the runs' own preload_stress_pa)")
+                   help="Pa, the stress the continuum's pressures start from (default: the calibration's own, as "
+                        "`tubedem theory predict` takes it)")
     s.add_argument("--out", metavar="FILE", help="the runs and the summary as JSON (default SWEEP_DIR/regime.json)")
     s.set_defaults(func=run_regime_command)
     return s
@@ -34,6 +35,10 @@ def run_regime_command(args) -> int:
     from tubedem.study.regime import regime_of_runs, summarise
     from tubedem.study.sweep import finished_run_dirs
 
+    import math
+
+    if args.preload_pa is not None and not (math.isfinite(args.preload_pa) and args.preload_pa > 0):
+        raise UserInputError(f"--preload-pa {args.preload_pa:g}: must be a number in Pa > 0")
     if not Path(args.law).is_file():
         raise UserInputError(f"--law {args.law}: not found (allowed: a compaction_law.json from `tubedem law`)")
     runs = [tubedem.open_run(d) for d in finished_run_dirs(args.sweep_dir)]

@@ -158,7 +158,7 @@ class Measurements:
         out = tr.summary(s.material.density_kg_m3, s.piston.speed_m_s)
         ratio = stress_over_momentum_rate(res, z_p, tr.results.used, density_kg_m3=s.material.density_kg_m3,
                                           area_m2=self.section.area_m2, perimeter_m=self.section.perimeter_m,
-                                          exclude_m=exclude)
+                                          exclude_m=exclude, wall_friction=s.friction.tube_wall)
         out["wave_stress_over_momentum_rate"] = ratio if math.isfinite(ratio) else None
         if tr.results.frames_used >= 3 and "per_atom_stress" in active_effects(s, "piston"):
             out["wave_structure"] = self._wave_structure(res, z_p, tr.results, exclude)
