@@ -31,9 +31,10 @@ def provenance(script: str, argv=()) -> dict:
                                 text=True, timeout=10).stdout.strip() or None
     except (OSError, subprocess.SubprocessError):
         commit = None
+    args = [portable(a) if os.path.isabs(a) else a for a in map(str, argv)]      # no machine path in a bench file
     return {"commit": commit, "date": datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
             "machine": platform.machine(), "cores": os.cpu_count(),
-            "command": " ".join([f"bench/{Path(script).name}", *argv])}
+            "command": " ".join([f"bench/{Path(script).name}", *args])}
 
 
 def provenance_line(p: dict) -> str:
