@@ -28,6 +28,7 @@ sys.path.insert(0, str(ROOT / "python"))
 sys.path.insert(0, str(ROOT / "bench"))
 
 import cell_law_bench as base  # noqa: E402  (reads: its cells at 5 1/s, its phi0 and seeds)
+from harness import provenance  # noqa: E402
 from tubedem.io.atomic import write_json_atomic  # noqa: E402
 from tubedem.run.cell import CellSpec, is_cell_dir, read_cell, run_cell  # noqa: E402
 from tubedem.scene import load  # noqa: E402
@@ -120,7 +121,7 @@ def main(argv=None) -> int:
                 "relaxed_over_dem": base.mean_sd([r["sigma_zz_relaxed_pa"] / p["axial_stress_pa"] for r in relax]),
                 "continuum_us_estimate_m_s": base.mean_sd(ests)}
         rows.append(row)
-    res = {"provenance": base.provenance(argv), "scene": str(base.SCENE.relative_to(ROOT)), "solid_fraction_initial": phi0,
+    res = {"provenance": provenance(__file__, argv), "scene": str(base.SCENE.relative_to(ROOT)), "solid_fraction_initial": phi0,
            "seeds": list(seeds), "hold_s": args.hold_s, "cells_run": started, "engine_wall_s_total": wall,
            "bench_wall_s": time.perf_counter() - t0, "points": rows}
     write_json_atomic(ROOT / "bench" / "shock_cell.json", res, indent=1)
@@ -144,7 +145,8 @@ def report(res) -> str:
              f"({res['solid_fraction_initial']:.4f}; bench/CELL_LAW.md) is strained to the front's strain eps1 = up/Us at the "
              "front's mean strain rate (up over its 10-90% thickness) or its largest, then held for "
              f"{res['hold_s'] * 1e3:g} ms. Mean ± sd over {len(res['seeds'])} seeds ({', '.join(map(str, res['seeds']))}); "
-             f"{res['cells_run']} cells run now, engine {res['engine_wall_s_total']:.0f} s. Stresses in MPa, compressive positive.", "",
+             f"{res['cells_run']} cells run now; the cells' engine time, {res['engine_wall_s_total']:.0f} s in all, is not a timing "
+             "(they may have shared the machine with other runs). Stresses in MPa, compressive positive.", "",
              "## Stress at the front's strain", "",
              "| piston m/s | eps1 = up/Us | DEM stress behind | slow cell law (5 1/s) at eps1 | rate (mean) 1/s | ramp end | relaxed "
              "| relaxed / DEM | tau us | rate (largest) 1/s | ramp end | relaxed | relaxed / DEM | tau us |",
