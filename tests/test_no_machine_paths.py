@@ -1,13 +1,14 @@
 """Nothing the repository holds points at this machine or at the sources that do not travel with it: no
 absolute path of the machine the benches ran on (their files name paths relative to the repository,
-bench/harness.py ``portable``), no user home, and no ``../shared``."""
+bench/harness.py ``portable``), no user home, and not the sources' folder beside the repository."""
 import subprocess
 
 import pytest
 
 from helpers import ROOT
 
-FORBIDDEN = ("/work/", "/home/", "/root/", "../shared")
+# spelled from parts, so that this file does not hold what it looks for
+FORBIDDEN = tuple(f"/{top}/" for top in ("work", "home", "root")) + ("/".join(("..", "sha" + "red")),)
 
 
 def tracked_text_files():
@@ -26,7 +27,7 @@ def test_no_tracked_file_names_a_machine_path():
         pytest.skip("not a git checkout")
     bad = []
     for f in files:
-        if f.name == "test_no_machine_paths.py" or not f.is_file():
+        if not f.is_file():
             continue
         try:
             text = f.read_text()

@@ -9,6 +9,7 @@ DEM and from the continuum) to FILE (default SWEEP_DIR/regime.json); the summary
 """
 from __future__ import annotations
 
+import math
 import sys
 from pathlib import Path
 
@@ -34,8 +35,6 @@ def run_regime_command(args) -> int:
     from tubedem.io.atomic import write_json_atomic
     from tubedem.study.regime import regime_of_runs, summarise
     from tubedem.study.sweep import finished_run_dirs
-
-    import math
 
     if args.preload_pa is not None and not (math.isfinite(args.preload_pa) and args.preload_pa > 0):
         raise UserInputError(f"--preload-pa {args.preload_pa:g}: must be a number in Pa > 0")

@@ -12,16 +12,21 @@ from pathlib import Path
 
 from tubedem.errors import UserInputError
 
-__all__ = ["failed_reason", "read_summary"]
+__all__ = ["failed_first_line", "failed_reason", "read_summary"]
+
+
+def failed_first_line(run_dir: Path) -> str | None:
+    """The first line of the FAILED file a failed run leaves ('' for an empty one), None without one."""
+    failed = Path(run_dir) / "FAILED"
+    if not failed.is_file():
+        return None
+    return (failed.read_text(errors="replace").strip().splitlines() or [""])[0]
 
 
 def failed_reason(run_dir: Path) -> str:
     """The first line of the FAILED file a failed run leaves, as a clause for a message."""
-    failed = Path(run_dir) / "FAILED"
-    if not failed.is_file():
-        return ""
-    first = (failed.read_text(errors="replace").strip().splitlines() or [""])[0]
-    return f"; FAILED says: {first[:200]}"
+    first = failed_first_line(run_dir)
+    return "" if first is None else f"; FAILED says: {first[:200]}"
 
 
 def read_summary(run_dir, required=()) -> dict:

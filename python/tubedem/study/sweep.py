@@ -30,6 +30,7 @@ from pathlib import Path
 
 from tubedem.analysis.friction_error import seed_interval
 from tubedem.errors import SceneError, UserInputError, value_range
+from tubedem.io.summary import failed_first_line
 from tubedem.io.atomic import write_text_atomic
 from tubedem.scene import SCHEMA, from_dict
 from tubedem.scenetext import SEED_STEP, set_key, toml_text
@@ -134,9 +135,8 @@ def _run_point(point: SweepPoint, run_dir: str, command: list[str]) -> SweepPoin
         point.status = "unstable" if point.summary.get("stable") is False else "skipped"
         return point
     scene_file = Path(str(out) + ".toml")
-    failed = out / "FAILED"
-    if failed.is_file() and scene_file.is_file() and scene_file.read_text() == point.scene_text:
-        first = (failed.read_text(errors="replace").strip().splitlines() or [""])[0]
+    first = failed_first_line(out)
+    if first is not None and scene_file.is_file() and scene_file.read_text() == point.scene_text:
         if first.startswith(DETERMINISTIC_FAILURES):
             # the same scene and seed cannot pack on a second try either: not run again (delete the run
             # directory to try anyway); an interrupted or crashed point is
