@@ -30,7 +30,7 @@ sys.path.insert(0, str(ROOT / "python"))
 sys.path.insert(0, str(ROOT / "bench"))
 
 import tubedem  # noqa: E402
-from harness import kept_once, provenance  # noqa: E402
+from harness import before_now_section, kept_once, provenance  # noqa: E402
 from tubedem.analysis.friction import window_table  # noqa: E402
 from tubedem.analysis.friction_error import bootstrap, dominant_part, error_parts, seed_interval  # noqa: E402
 from tubedem.analysis.robustness import analysis_variations  # noqa: E402
@@ -130,25 +130,10 @@ def before_section(rows, before) -> list[str]:
     """Per bed, moving and held, the means over seeds of l_fit and K before and on the contact stress."""
     if not before:
         return []
-    key = lambda r: (r["bed"], bool(r["held"]))  # noqa: E731
-    old: dict = {}
-    for r in before["rows"]:
-        old.setdefault(key(r), []).append(r)
-    new: dict = {}
-    for r in rows:
-        new.setdefault(key(r), []).append(r)
-    out = ["", "## On the contact stress, against the stress before", "",
-           "Per bed, means over the seeds: this file's numbers, on the contact stress (the virial plus the kinetic "
-           "part about each slice's mean flow), beside the previous file's, on LIGGGHTS' stress/atom at its default "
-           "keywords (the mean flow's rho u^2 counted; the same scenes and seeds).", "",
-           "| bed | piston | l_fit before (mm) | l_fit now (mm) | K before | K now |", "|---|---|---|---|---|---|"]
-    for k, g in new.items():
-        if k not in old:
-            continue
-        m = lambda rs, f: float(np.mean([f(r) for r in rs]))  # noqa: E731
-        out.append(f"| {k[0]} | {'held' if k[1] else 'moving'} | {1e3 * m(old[k], lambda r: r['l_fit']):.3f} | "
-                   f"{1e3 * m(g, lambda r: r['l_fit']):.3f} | {m(old[k], lambda r: r['K']):.4f} | {m(g, lambda r: r['K']):.4f} |")
-    return out
+    return before_now_section(
+        rows, before["rows"], lambda r: (r["bed"], bool(r["held"])),
+        [("bed", lambda k: k[0]), ("piston", lambda k: "held" if k[1] else "moving")],
+        [("l_fit (mm)", lambda r: 1e3 * r["l_fit"], ".3f"), ("K", lambda r: r["K"], ".4f")], per="Per bed")
 
 
 def _w(r, k):

@@ -6,7 +6,8 @@ machine, cores, command); ``mean_sd`` is the mean and seed standard deviation of
 machine's absolute path.
 
 ``reanalyse_runs`` brings a sweep's finished runs to this version's analysis before a bench reads them;
-``kept_once`` carries a value from a bench's previous file (the old value shown once beside the new).
+``kept_once`` carries a value from a bench's previous file (the old value shown once beside the new), and
+``before_now_section`` tables the two, group by group.
 
 Usage (from a bench script in bench/): ``from harness import ROOT, mean_sd, portable, provenance``
 """
@@ -98,3 +99,33 @@ def kept_once(old_json: Path, key: str, make):
         return None
     old = json.loads(Path(old_json).read_text())
     return old[key] if key in old else make(old)
+
+
+BEFORE_NOW_TEXT = ("this file's numbers, on the contact stress (the virial plus the kinetic part about each slice's "
+                   "mean flow), beside the previous file's, on LIGGGHTS' stress/atom at its default keywords (the mean "
+                   "flow's rho u^2 counted; the same scenes and seeds).")
+
+
+def before_now_section(rows, before_rows, key, key_columns, quantities, per: str = "Per point") -> list[str]:
+    """A bench .md's section of the numbers on the contact stress against the stress before: per group of
+    ``rows`` (``key(row)``, in their order, written as the cells of ``key_columns``: (header, cell of a key)),
+    the mean over its seeds of each of ``quantities`` ((header, value of a row, format)) before (the same
+    group of ``before_rows``) and now. Groups the previous file lacks are left out."""
+    def groups(rs):
+        out: dict = {}
+        for r in rs:
+            out.setdefault(key(r), []).append(r)
+        return out
+
+    old, new = groups(before_rows), groups(rows)
+    head = [h for h, _ in key_columns] + [f"{h} {w}" for h, _, _ in quantities for w in ("before", "now")]
+    lines = ["", "## On the contact stress, against the stress before", "", f"{per}, means over the seeds: {BEFORE_NOW_TEXT}",
+             "", "| " + " | ".join(head) + " |", "|---" * len(head) + "|"]
+    for k, g in new.items():
+        if k not in old:
+            continue
+        cells = [cell(k) for _, cell in key_columns]
+        for _, value, fmt in quantities:
+            cells += [f"{np.mean([value(r) for r in rs]):{fmt}}" for rs in (old[k], g)]
+        lines.append("| " + " | ".join(cells) + " |")
+    return lines

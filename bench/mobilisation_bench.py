@@ -31,7 +31,7 @@ import tubedem  # noqa: E402
 from tubedem.analysis.friction_error import bootstrap, dominant_part, error_parts, window_table  # noqa: E402
 from tubedem.study.sweep import Sweep, plan  # noqa: E402
 from tubedem.io.atomic import write_json_atomic  # noqa: E402
-from harness import kept_once, provenance  # noqa: E402
+from harness import before_now_section, kept_once, provenance  # noqa: E402
 
 BASE = ROOT / "bench" / "scenes" / "mobilisation_base.toml"
 FAMILIES = {          # label -> grid of one (or two) keys around the base bed
@@ -121,23 +121,12 @@ def before_section(rows: list[dict], before: dict | None) -> list[str]:
     """Per point, the means over seeds of K, mu_mob/mu_w and l_fit/l_theory - 1 before and on the contact stress."""
     if not before:
         return []
-    old = by_point(before["rows"])
-    out = ["", "## On the contact stress, against the stress before", "",
-           "Per point, means over the seeds: this file's numbers, on the contact stress (the virial plus the kinetic "
-           "part about each slice's mean flow), beside the previous file's, on LIGGGHTS' stress/atom at its default "
-           "keywords (the mean flow's rho u^2 counted; the same scenes and seeds).", "",
-           "| family | mu_w | mu_p | D/d | section | K before | K now | mu_mob/mu_w before | now | l_fit/l_theory - 1 before | now |",
-           "|---|---|---|---|---|---|---|---|---|---|---|"]
-    for key, g in by_point(rows).items():
-        if key not in old:
-            continue
-        m = lambda rs, f: float(np.mean([f(r) for r in rs]))  # noqa: E731
-        k0, k1 = m(old[key], lambda r: r["K"]), m(g, lambda r: r["K"])
-        r0, r1 = m(old[key], lambda r: r["mu_mob"] / r["mu_w"]), m(g, lambda r: r["mu_mob"] / r["mu_w"])
-        e0, e1 = m(old[key], lambda r: r["l_fit"] / r["l_theory"] - 1), m(g, lambda r: r["l_fit"] / r["l_theory"] - 1)
-        out.append(f"| {key[0]} | {key[1]:g} | {key[2]:g} | {key[3]} | {key[4]} | {k0:.4f} | {k1:.4f} | {r0:.4f} | {r1:.4f} | "
-                   f"{e0:+.4f} | {e1:+.4f} |")
-    return out
+    return before_now_section(
+        rows, before["rows"], lambda r: (r["family"], r["mu_w"], r["mu_p"], round(r["D_over_d"]), r["section"]),
+        [("family", lambda k: k[0]), ("mu_w", lambda k: f"{k[1]:g}"), ("mu_p", lambda k: f"{k[2]:g}"),
+         ("D/d", lambda k: str(k[3])), ("section", lambda k: k[4])],
+        [("K", lambda r: r["K"], ".4f"), ("mu_mob/mu_w", lambda r: r["mu_mob"] / r["mu_w"], ".4f"),
+         ("l_fit/l_theory - 1", lambda r: r["l_fit"] / r["l_theory"] - 1, "+.4f")])
 
 
 def write_report(rows: list[dict], wall: float, seeds: int, hold: int, before: dict | None = None) -> None:
