@@ -37,6 +37,10 @@ from tubedem.study.law import measure_law, write_law  # noqa: E402
 from tubedem.study.regime import FLOOR_OF_PRELOAD, regime_of_runs, summarise  # noqa: E402
 from tubedem.study.sweep import Sweep, plan  # noqa: E402
 from tubedem.io.atomic import write_json_atomic  # noqa: E402
+from tubedem.study.quasi_static import EARLIEST_SCALED_TIME, quasi_static_of_runs  # noqa: E402
+
+sys.path.insert(0, str(ROOT / "bench"))
+from harness import before_now_section, kept_once, mean_sd, provenance, provenance_line  # noqa: E402
 
 SCENE = ROOT / "bench" / "scenes" / "regime_preloaded.toml"
 LAW_SCENE = ROOT / "bench" / "scenes" / "law_preloaded.toml"
@@ -130,13 +134,21 @@ def main() -> int:
     if len({r.piston_speed_m_s for r in rr}) < 3:
         raise SystemExit(f"regime_bench: fewer than 3 piston speeds measured ({left})")
     summary = summarise(rr)
+    qs, qs_left = quasi_static_of_runs(runs, law_path, hist)
+    for h in hist:
+        h.pop("piston_continuum", None)      # the quasi-static rows keep it where it is used
     pre = [float(r.summary["preload_stress_pa"]) for r in runs]
     three = [speeds[0], speeds[len(speeds) // 2], speeds[-1]]
     out = {"preloaded": summary, "left_out": left, "runs": [r.as_dict() for r in rr], "histories": hist,
            "amplitude_table": amplitude_table(hist, three),
            "preload_stress_pa": [float(np.mean(pre)), float(np.std(pre, ddof=1)) if len(pre) > 1 else 0.0],
            "preload_phi0": [float(np.mean([r.summary["phi0"] for r in runs])), float(np.std([r.summary["phi0"] for r in runs], ddof=1))],
-           "law_runs": len(law_runs), "sweep_wall_s": wall, "floor_of_preload": FLOOR_OF_PRELOAD}
+           "law_runs": len(law_runs), "sweep_wall_s": wall, "floor_of_preload": FLOOR_OF_PRELOAD,
+           "quasi_static": quasi_static_rows(qs), "quasi_static_left_out": qs_left,
+           "provenance": provenance(__file__, sys.argv[1:]),
+           # the numbers on the stress before the contact stress (stress/atom at its default keywords)
+           "before_contact_stress": kept_once(ROOT / "bench" / "regime.json", "before_contact_stress",
+                                              lambda old: {"runs": old["runs"], "preloaded": old["preloaded"]})}
     if not args.no_zero_load:
         zruns, zleft, wall["zero_load"] = sweep(ZERO_SCENE, ZERO_SPEEDS, args.seeds, res / "regime", args.jobs)
         zlaw = res / "regime" / "compaction_law.json"
@@ -157,6 +169,103 @@ def _pm(m, s, fmt="{:.3g}"):
     if m is None or not math.isfinite(m):
         return "-"
     return fmt.format(m) + ("" if s is None or not math.isfinite(s) else " ± " + fmt.format(s))
+
+
+QS_KEYS = ("piston_over_dem_late_median", "piston_over_dem_last", "half_depth_over_dem", "displacement_rms_over_travel")
+HISTORY_POINTS = 120
+
+
+def quasi_static_rows(qs) -> dict:
+    """Per run the quasi-static numbers (the histories thinned to HISTORY_POINTS), and per speed their
+    mean and seed sd."""
+    runs = []
+    for q in qs:
+        n = len(q["time_s"])
+        pick = np.unique(np.linspace(0, n - 1, min(n, HISTORY_POINTS)).round().astype(int))
+        hist = {k: [q[k][i] for i in pick] for k in ("time_s", "travel_m", "piston_dem_pa", "piston_total_pa",
+                                                     "piston_added_pa", "piston_continuum_pa") if k in q}
+        runs.append({k: q[k] for k in ("run", "piston_speed_m_s", "mach_piston", "scaled_time_end", "friction_length_m",
+                                       "time_scale_s", "stress_decay_length_m", "in_situ_compaction_over_law",
+                                       "total", "added", "total_fitted_length", "added_fitted_length", "profile")}
+                    | {"continuum": q.get("continuum"), "history": hist})
+    speeds = []
+    for u in sorted({r["piston_speed_m_s"] for r in runs}):
+        g = [r for r in runs if r["piston_speed_m_s"] == u]
+        row = {"piston_speed_m_s": u, "seeds": len(g), "mach_piston": mean_sd([r["mach_piston"] for r in g]),
+               "scaled_time_end": mean_sd([r["scaled_time_end"] for r in g]),
+               "decay_length_fitted_over_lf": mean_sd([r["stress_decay_length_m"] / r["friction_length_m"] for r in g]),
+               "in_situ_compaction_over_law": mean_sd([r["in_situ_compaction_over_law"]["median"] for r in g])}
+        for form in ("total", "added", "total_fitted_length", "added_fitted_length", "continuum"):
+            row[form] = {k: mean_sd([(r[form] or {}).get(k, math.nan) for r in g]) for k in QS_KEYS}
+        speeds.append(row)
+    return {"runs": runs, "speeds": speeds, "earliest_scaled_time": EARLIEST_SCALED_TIME}
+
+
+def quasi_static_section(out) -> list[str]:
+    """REGIME.md's section on Hill & Kapila section 4.2: the DEM's piston stress and displacements
+    against the quasi-static field, in both forms, and the full continuum beside them."""
+    q = out.get("quasi_static")
+    if not q or not q["speeds"]:
+        return []
+
+    def c(ms, fmt="{:+.3f}"):
+        return "-" if ms is None or ms[0] is None or not math.isfinite(ms[0]) else (
+            fmt.format(ms[0]) + ("" if ms[1] is None or not math.isfinite(ms[1]) else " ± " + fmt.format(ms[1]).lstrip("+")))
+
+    t0 = q["earliest_scaled_time"]
+    lines = ["## The quasi-static regime (Hill & Kapila section 4.2)", "",
+             "The slow piston against the quasi-static friction wave with the DEM's own law and decay length "
+             "(tubedem.study.quasi_static, docs/theory.md 2.12). The axial stress falls as Sigma_p e^(-h/l_f) below "
+             "the piston face, every slice carries the law's compaction c = 1 - phi_pre/phi(Sigma), and the "
+             "piston's travel is the volume the field displaced: X = l_f G(Sigma_p). l_f = delta/(mu_mob K) comes "
+             "from each run's loaded slices, the law from law_preloaded.toml. 'total': the wall holds mu K times "
+             "the whole stress where the bed slides, preload included, and the bed below the depth where the "
+             "field meets the preload is at rest. 'added': only the stress the piston added decays, as in the "
+             "calibrated continuum. The full continuum (the same calibration, with inertia) is set beside them.", "",
+             f"Piston stress over the DEM's (the engine's piston force over the section), minus 1: the median "
+             f"over the frames from t~ = {t0:g} on, and at the last frame. Mean ± seed sd:", "",
+             "| u_p (m/s) | M_p | runs | t~ at the end | total, from t~ = 3 | total, last | added, from t~ = 3 | "
+             "added, last | full continuum, from t~ = 3 | full continuum, last |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in q["speeds"]:
+        lines.append(f"| {r['piston_speed_m_s']:g} | {r['mach_piston'][0]:.4f} | {r['seeds']} | "
+                     f"{c(r['scaled_time_end'], '{:.2f}')} | "
+                     + " | ".join(c(r[f][k]) for f in ("total", "added", "continuum")
+                                  for k in ("piston_over_dem_late_median", "piston_over_dem_last")) + " |")
+    lines += ["", "The displacement field at the last frame: each grain's move along the tube since the first dump "
+              "(by grain id), binned by its starting depth; the depth at which it falls to half the piston's travel, "
+              "the form's over the DEM's, and the rms of the difference over the travel. Then what sets it: the "
+              "DEM's own stress decay length (ln sigma_zz fitted over the sliding slices) over delta/(mu_mob K), "
+              "with the total form's piston stress on that length, and the compaction the grains took in place "
+              "(-dw/dh) over the law's at the stress they carry (median over the loaded depths).", "",
+              "| u_p (m/s) | half depth, total / DEM | rms / travel, total | half depth, added / DEM | rms / travel, "
+              "added | fitted length / l_f | total on the fitted length, from t~ = 3 | in-place compaction / law |",
+              "|---|---|---|---|---|---|---|---|"]
+    for r in q["speeds"]:
+        lines.append(f"| {r['piston_speed_m_s']:g} | {c(r['total']['half_depth_over_dem'], '{:.3f}')} | "
+                     f"{c(r['total']['displacement_rms_over_travel'], '{:.3f}')} | "
+                     f"{c(r['added']['half_depth_over_dem'], '{:.3f}')} | {c(r['added']['displacement_rms_over_travel'], '{:.3f}')} | "
+                     f"{c(r['decay_length_fitted_over_lf'], '{:.3f}')} | "
+                     f"{c(r['total_fitted_length']['piston_over_dem_late_median'])} | "
+                     f"{c(r['in_situ_compaction_over_law'], '{:.3f}')} |")
+    if out.get("quasi_static_left_out"):
+        lines += ["", "Left out: " + "; ".join(f"{x['label']} ({x['error']})" for x in out["quasi_static_left_out"])]
+    return lines + [""]
+
+
+def before_section(out) -> list[str]:
+    """Per speed, the leading front before and on the contact stress."""
+    before = out.get("before_contact_stress")
+    if not before:
+        return []
+    return before_now_section(
+        out["runs"], before["runs"], lambda r: r["piston_speed_m_s"], [("u_p (m/s)", lambda k: f"{k:g}")],
+        [("M_lead DEM", lambda r: r["mach_lead_dem"], ".3g"),
+         ("late amplitude DEM (MPa)", lambda r: r["amplitude_late_dem_pa"] / 1e6, ".3g"),
+         ("late amplitude continuum (MPa)", lambda r: r["amplitude_late_continuum_pa"] / 1e6, ".3g"),
+         ("phi behind", lambda r: r["phi_behind"], ".4f")], per="Per speed") + [
+        "", "M_crit before: DEM {:.4g}, continuum {:.4g}, Hill & Kapila {:.4g}.".format(
+            before["preloaded"]["critical_dem"]["mach_crit"], before["preloaded"]["critical_continuum"]["mach_crit"],
+            before["preloaded"]["critical_hill_kapila"]["mach_crit"]), ""]
 
 
 def figure(out):
@@ -208,6 +317,43 @@ def figure(out):
     fig.tight_layout()
     (ROOT / "bench" / "figures").mkdir(exist_ok=True)
     fig.savefig(ROOT / "bench" / "figures" / "regime.png", dpi=110)
+    plt.close(fig)
+    quasi_static_figure(out, plt)
+
+
+def quasi_static_figure(out, plt):
+    """bench/figures/regime_quasi_static.png: the piston stress against t~ and the displacement profile at
+    the last frame, one seed of each of the three slowest speeds, DEM against both quasi-static forms."""
+    q = out.get("quasi_static")
+    if not q or not q["runs"]:
+        return
+    speeds = sorted({r["piston_speed_m_s"] for r in q["runs"]})[:3]
+    fig, (a, b) = plt.subplots(1, 2, figsize=(12, 4.4))
+    for k, u in enumerate(speeds):
+        r = next(x for x in q["runs"] if x["piston_speed_m_s"] == u)
+        h, col = r["history"], f"C{k}"
+        ts = np.asarray(h["time_s"]) / r["time_scale_s"]
+        a.plot(ts, np.asarray(h["piston_dem_pa"]) / 1e6, "-", color=col, label=f"DEM {u:g} m/s")
+        a.plot(ts, np.asarray(h["piston_total_pa"]) / 1e6, "--", color=col, label="quasi-static, total")
+        a.plot(ts, np.asarray(h["piston_added_pa"]) / 1e6, ":", color=col, label="quasi-static, added")
+        if "piston_continuum_pa" in h:
+            a.plot(ts, np.asarray(h["piston_continuum_pa"]) / 1e6, "-.", color=col, lw=0.8, label="full continuum")
+        pr = r["profile"]
+        d = np.asarray(pr["depth_m"]) * 1e3
+        b.plot(d, np.asarray(pr["dem_m"]) / pr["travel_m"], "-", color=col, label=f"DEM {u:g} m/s")
+        b.plot(d, np.asarray(pr["total_m"]) / pr["travel_m"], "--", color=col, label="total")
+        b.plot(d, np.asarray(pr["added_m"]) / pr["travel_m"], ":", color=col, label="added")
+    a.axvline(q["earliest_scaled_time"], color="0.6", lw=0.8)
+    a.set_xlabel("t~ = a0 t / l_f")
+    a.set_ylabel("piston axial stress (MPa)")
+    a.legend(fontsize=6, ncol=2)
+    b.set_xlabel("starting depth below the piston face (mm)")
+    b.set_ylabel("grain displacement / piston travel, last frame")
+    b.legend(fontsize=6, ncol=2)
+    fig.suptitle("Hill & Kapila section 4.2: slow pistons against the quasi-static friction wave (one seed a speed)")
+    fig.tight_layout()
+    fig.savefig(ROOT / "bench" / "figures" / "regime_quasi_static.png", dpi=110)
+    plt.close(fig)
 
 
 def report(out, seeds):
@@ -217,8 +363,9 @@ def report(out, seeds):
     a0 = np.mean([r["sound_speed_m_s"] for r in rows])
     pre = out["preload_stress_pa"]
     lines = ["# The regime of the leading shock under wall friction (Hill & Kapila section 4.3)", "",
+             provenance_line(out["provenance"]), "",
              "Written by `bench/regime_bench.py` from the current inputs. "
-             f"{seeds} packing seeds a speed; mean ± seed sd. See docs/theory.md 2.9 for the rules.", "",
+             f"{seeds} packing seeds a speed; mean ± seed sd. See docs/theory.md 2.10 for the rules.", "",
              "## The bed and its Mach number", "",
              f"- bench/scenes/regime_preloaded.toml: pressed to {pre[0] / 1e3:.1f} ± {pre[1] / 1e3:.2f} kPa "
              f"(phi0 = {out['preload_phi0'][0]:.4f} ± {out['preload_phi0'][1]:.4f}) between frictionless walls, then "
@@ -261,7 +408,8 @@ def report(out, seeds):
                      f"{_pm(r['decay_rate_dem'], r['decay_rate_dem_sd'])} | {_pm(r['decay_rate_continuum'], r['decay_rate_continuum_sd'])} | "
                      f"{_pm(r['phi_behind'], r['phi_behind_sd'], '{:.4f}')} |")
     mc = hk["mach_crit"]
-    lines += ["", "## The decay of the leading shock below M_crit", "",
+    lines += ["", *quasi_static_section(out)]
+    lines += ["## The decay of the leading shock below M_crit", "",
               "| u_p (m/s) | M_fw = M_p/M_crit | DEM | continuum (full equations) | full equations, weak field | inertialess |",
               "|---|---|---|---|---|---|"]
     for r in rows:
@@ -309,6 +457,7 @@ def report(out, seeds):
     w = out["sweep_wall_s"]
     lines += ["Sweep wall time (s, runs this bench started; 0 when reused): " +
               ", ".join(f"{k} {v:.0f}" for k, v in w.items()), ""]
+    lines += before_section(out)
     (ROOT / "bench" / "REGIME.md").write_text("\n".join(lines))
 
 

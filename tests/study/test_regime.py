@@ -211,3 +211,28 @@ def test_a_preloaded_run_refuses_a_law_of_another_bed():
     # a law of a bed at zero load: its first measured row is at 1 kPa, not near the preload
     with pytest.raises(UserInputError, match="preloaded to"):
         calibrate(pre, profiles(), (P, PHI))
+
+
+def test_a_run_the_continuum_cannot_solve_is_left_out_with_its_reason(monkeypatch, tmp_path):
+    """A solver failure (RuntimeError) or a law the continuum refuses (ValueError) leaves the run out with
+    one line, instead of ending `tubedem regime` in a traceback."""
+    import types
+
+    import tubedem.study.predict as predict_mod
+    import tubedem.study.rate_law as rate_law
+    from tubedem.study.regime import regime_of_runs
+
+    monkeypatch.setattr(rate_law, "read_law_table", lambda path: ((0.0, 1.0), (0.5, 0.6)))
+    monkeypatch.setattr(predict_mod, "calibrate", lambda *a, **k: (None, None))
+    errors = iter([RuntimeError("implicit step failed at t = 0.5"), ValueError("pressures must be strictly increasing")])
+
+    def failing(*a, **k):
+        raise next(errors)
+
+    monkeypatch.setattr(predict_mod, "predict", failing)
+    runs = [types.SimpleNamespace(path=tmp_path / f"run{i}", summary={}, profiles=None) for i in range(2)]
+    out, hist, left = regime_of_runs(runs, tmp_path / "law.json")
+    assert out == [] and hist == []
+    assert [x["label"] for x in left] == ["run0", "run1"]
+    assert left[0]["error"] == "continuum: implicit step failed at t = 0.5"
+    assert left[1]["error"] == "continuum: pressures must be strictly increasing"

@@ -271,7 +271,7 @@ def summarise(runs: list[RunRegime]) -> dict:
 def regime_of_runs(runs, law_path, preload_pa: float | None = None, n_cells: int = 1500):
     """Every run (:class:`tubedem.api.RunResult`) against the continuum calibrated on it with the bed's law
     (``law_path``, `tubedem law`): (the runs' :class:`RunRegime`, their front histories, and the runs the
-    rules cannot measure, each with its one-line reason)."""
+    rules or the continuum solver cannot measure, each with its one-line reason)."""
     from tubedem.study.rate_law import read_law_table
     from tubedem.study.predict import calibrate, predict
 
@@ -285,9 +285,15 @@ def regime_of_runs(runs, law_path, preload_pa: float | None = None, n_cells: int
         except UserInputError as exc:
             left.append({"label": r.path.name, "status": "not measured", "error": str(exc)})
             continue
+        except (ValueError, RuntimeError) as exc:      # a law the continuum cannot take, a solver that fails
+            left.append({"label": r.path.name, "status": "not measured", "error": f"continuum: {exc}"})
+            continue
         out.append(rr)
         wall = r.summary.get("stage_wall_time_s") or {}
+        pre = float(r.summary.get("preload_stress_pa") or 0.0)
         hist.append({"run": r.path.name, "piston_speed_m_s": rr.piston_speed_m_s, "history": h,
                      "calibration": pred["calibration"], "n_particles": r.summary.get("n_particles"),
+                     "piston_continuum": {"time_s": [f["time_s"] for f in pred["frames"]],
+                                          "axial_stress_pa": [f["piston_stress_continuum_pa"] + pre for f in pred["frames"]]},
                      "wall_s": {k: wall.get(k) for k in ("generate", "preload", "piston", "analysis")}})
     return out, hist, left
