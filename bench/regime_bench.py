@@ -74,10 +74,10 @@ def sweep(scene, speeds, seeds, out, jobs, strokes=False):
     return runs, left, time.perf_counter() - t0
 
 
-def regime_of(runs, law_path, preload_pa=None, left=None):
+def regime_of(runs, law_path, preload_pa=None, left=None, preload_friction=False):
     """Every run against its calibrated continuum (tubedem.study.regime.regime_of_runs, as `tubedem regime`);
     a run the rules cannot measure goes to ``left``."""
-    out, hist, skipped = regime_of_runs(runs, law_path, preload_pa, n_cells=CELLS)
+    out, hist, skipped = regime_of_runs(runs, law_path, preload_pa, n_cells=CELLS, preload_friction=preload_friction)
     if left is not None:
         left.extend(skipped)
     return out, hist
@@ -135,7 +135,15 @@ def main() -> int:
         raise SystemExit(f"regime_bench: fewer than 3 piston speeds measured ({left})")
     summary = summarise(rr)
     qs, qs_left = quasi_static_of_runs(runs, law_path, hist)
-    for h in hist:
+    # the continuum whose wall holds the preload's share too where the bed slides (a Coulomb wall)
+    rr_f, hist_f = regime_of(runs, law_path, preload_friction=True)
+    qs_f, _ = quasi_static_of_runs(runs, law_path, hist_f)
+    by_run = {q["run"]: q for q in qs_f}
+    for q in qs:
+        if q["run"] in by_run and "continuum" in by_run[q["run"]]:
+            q["continuum_preload_friction"] = by_run[q["run"]]["continuum"]
+            q["piston_continuum_preload_friction_pa"] = by_run[q["run"]]["piston_continuum_pa"]
+    for h in hist + hist_f:
         h.pop("piston_continuum", None)      # the quasi-static rows keep it where it is used
     pre = [float(r.summary["preload_stress_pa"]) for r in runs]
     three = [speeds[0], speeds[len(speeds) // 2], speeds[-1]]
@@ -145,6 +153,7 @@ def main() -> int:
            "preload_phi0": [float(np.mean([r.summary["phi0"] for r in runs])), float(np.std([r.summary["phi0"] for r in runs], ddof=1))],
            "law_runs": len(law_runs), "sweep_wall_s": wall, "floor_of_preload": FLOOR_OF_PRELOAD,
            "quasi_static": quasi_static_rows(qs), "quasi_static_left_out": qs_left,
+           "preload_friction": {"summary": summarise(rr_f), "runs": [r.as_dict() for r in rr_f]},
            "provenance": provenance(__file__, sys.argv[1:]),
            # the numbers on the stress before the contact stress (stress/atom at its default keywords)
            "before_contact_stress": kept_once(ROOT / "bench" / "regime.json", "before_contact_stress",
@@ -183,11 +192,13 @@ def quasi_static_rows(qs) -> dict:
         n = len(q["time_s"])
         pick = np.unique(np.linspace(0, n - 1, min(n, HISTORY_POINTS)).round().astype(int))
         hist = {k: [q[k][i] for i in pick] for k in ("time_s", "travel_m", "piston_dem_pa", "piston_total_pa",
-                                                     "piston_added_pa", "piston_continuum_pa") if k in q}
+                                                     "piston_added_pa", "piston_continuum_pa",
+                                                     "piston_continuum_preload_friction_pa") if k in q}
         runs.append({k: q[k] for k in ("run", "piston_speed_m_s", "mach_piston", "scaled_time_end", "friction_length_m",
                                        "time_scale_s", "stress_decay_length_m", "in_situ_compaction_over_law",
                                        "total", "added", "total_fitted_length", "added_fitted_length", "profile")}
-                    | {"continuum": q.get("continuum"), "history": hist})
+                    | {"continuum": q.get("continuum"), "continuum_preload_friction": q.get("continuum_preload_friction"),
+                       "history": hist})
     speeds = []
     for u in sorted({r["piston_speed_m_s"] for r in runs}):
         g = [r for r in runs if r["piston_speed_m_s"] == u]
@@ -195,7 +206,8 @@ def quasi_static_rows(qs) -> dict:
                "scaled_time_end": mean_sd([r["scaled_time_end"] for r in g]),
                "decay_length_fitted_over_lf": mean_sd([r["stress_decay_length_m"] / r["friction_length_m"] for r in g]),
                "in_situ_compaction_over_law": mean_sd([r["in_situ_compaction_over_law"]["median"] for r in g])}
-        for form in ("total", "added", "total_fitted_length", "added_fitted_length", "continuum"):
+        for form in ("total", "added", "total_fitted_length", "added_fitted_length", "continuum",
+                     "continuum_preload_friction"):
             row[form] = {k: mean_sd([(r[form] or {}).get(k, math.nan) for r in g]) for k in QS_KEYS}
         speeds.append(row)
     return {"runs": runs, "speeds": speeds, "earliest_scaled_time": EARLIEST_SCALED_TIME}
@@ -225,11 +237,12 @@ def quasi_static_section(out) -> list[str]:
              f"Piston stress over the DEM's (the engine's piston force over the section), minus 1: the median "
              f"over the frames from t~ = {t0:g} on, and at the last frame. Mean ± seed sd:", "",
              "| u_p (m/s) | M_p | runs | t~ at the end | total, from t~ = 3 | total, last | added, from t~ = 3 | "
-             "added, last | full continuum, from t~ = 3 | full continuum, last |", "|---|---|---|---|---|---|---|---|---|---|"]
+             "added, last | full continuum, from t~ = 3 | full continuum, last | full continuum with the preload's "
+             "friction, from t~ = 3 | the same, last |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in q["speeds"]:
         lines.append(f"| {r['piston_speed_m_s']:g} | {r['mach_piston'][0]:.4f} | {r['seeds']} | "
                      f"{c(r['scaled_time_end'], '{:.2f}')} | "
-                     + " | ".join(c(r[f][k]) for f in ("total", "added", "continuum")
+                     + " | ".join(c(r[f][k]) for f in ("total", "added", "continuum", "continuum_preload_friction")
                                   for k in ("piston_over_dem_late_median", "piston_over_dem_last")) + " |")
     lines += ["", "The displacement field at the last frame: each grain's move along the tube since the first dump "
               "(by grain id), binned by its starting depth; the depth at which it falls to half the piston's travel, "
@@ -250,6 +263,37 @@ def quasi_static_section(out) -> list[str]:
     if out.get("quasi_static_left_out"):
         lines += ["", "Left out: " + "; ".join(f"{x['label']} ({x['error']})" for x in out["quasi_static_left_out"])]
     return lines + [""]
+
+
+def preload_friction_section(out) -> list[str]:
+    """The leading front of the continuum whose wall holds the preload's share too (solve_piston(preload=...))
+    beside the DEM's and the continuum's that holds the added stress only."""
+    pf = out.get("preload_friction")
+    if not pf:
+        return []
+    a = {r["piston_speed_m_s"]: r for r in out["preloaded"]["speeds"]}
+    lines = ["## The preload's wall friction in the continuum", "",
+             "At the leading front the preload is as large as the added stress, so the wall's hold on it is not "
+             "small there. The continuum above holds mu K times the added stress only. Here the same calibration "
+             "with a Coulomb wall, which holds mu K times the whole stress where the bed slides (docs/theory.md "
+             "1.7). Mean ± seed sd:", "",
+             "| u_p (m/s) | late amplitude DEM (MPa) | continuum, added stress (MPa) | continuum, whole stress (MPa) | "
+             "M_lead DEM | added | whole | decay rate DEM | added | whole |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in pf["summary"]["speeds"]:
+        o = a.get(r["piston_speed_m_s"])
+        if o is None:
+            continue
+        lines.append(f"| {r['piston_speed_m_s']:g} | {_pm(o['amplitude_late_dem_pa'] / 1e6, o['amplitude_late_dem_pa_sd'] / 1e6)} | "
+                     f"{_pm(o['amplitude_late_continuum_pa'] / 1e6, o['amplitude_late_continuum_pa_sd'] / 1e6)} | "
+                     f"{_pm(r['amplitude_late_continuum_pa'] / 1e6, r['amplitude_late_continuum_pa_sd'] / 1e6)} | "
+                     f"{_pm(o['mach_lead_dem'], o['mach_lead_dem_sd'])} | {_pm(o['mach_lead_continuum'], o['mach_lead_continuum_sd'])} | "
+                     f"{_pm(r['mach_lead_continuum'], r['mach_lead_continuum_sd'])} | "
+                     f"{_pm(o['decay_rate_dem'], o['decay_rate_dem_sd'])} | {_pm(o['decay_rate_continuum'], o['decay_rate_continuum_sd'])} | "
+                     f"{_pm(r['decay_rate_continuum'], r['decay_rate_continuum_sd'])} |")
+    con = pf["summary"]["critical_continuum"]
+    lines += ["", f"M_crit of the continuum with the whole stress held, by the same rule: {con['mach_crit']:.4g} "
+              f"({con['interval_16_84'][0]:.4g} - {con['interval_16_84'][1]:.4g}), slope b = {con['branch_slope']:.3g}.", ""]
+    return lines
 
 
 def before_section(out) -> list[str]:
@@ -338,6 +382,9 @@ def quasi_static_figure(out, plt):
         a.plot(ts, np.asarray(h["piston_added_pa"]) / 1e6, ":", color=col, label="quasi-static, added")
         if "piston_continuum_pa" in h:
             a.plot(ts, np.asarray(h["piston_continuum_pa"]) / 1e6, "-.", color=col, lw=0.8, label="full continuum")
+        if "piston_continuum_preload_friction_pa" in h:
+            a.plot(ts, np.asarray(h["piston_continuum_preload_friction_pa"]) / 1e6, "-", color=col, lw=0.5, alpha=0.6,
+                   label="full continuum, whole stress held")
         pr = r["profile"]
         d = np.asarray(pr["depth_m"]) * 1e3
         b.plot(d, np.asarray(pr["dem_m"]) / pr["travel_m"], "-", color=col, label=f"DEM {u:g} m/s")
@@ -408,7 +455,7 @@ def report(out, seeds):
                      f"{_pm(r['decay_rate_dem'], r['decay_rate_dem_sd'])} | {_pm(r['decay_rate_continuum'], r['decay_rate_continuum_sd'])} | "
                      f"{_pm(r['phi_behind'], r['phi_behind_sd'], '{:.4f}')} |")
     mc = hk["mach_crit"]
-    lines += ["", *quasi_static_section(out)]
+    lines += ["", *quasi_static_section(out), *preload_friction_section(out)]
     lines += ["## The decay of the leading shock below M_crit", "",
               "| u_p (m/s) | M_fw = M_p/M_crit | DEM | continuum (full equations) | full equations, weak field | inertialess |",
               "|---|---|---|---|---|---|"]

@@ -175,6 +175,20 @@ def main() -> int:
     return write(report, args.seeds)
 
 
+QUASI_STATIC = ("qs_total_piston_late_u1", "qs_added_piston_late_u1", "qs_total_half_depth_u1",
+                "qs_in_situ_compaction_u1", "qs_decay_length_ratio_u1")
+
+
+def quasi_static_quantities(qs: dict) -> dict:
+    """What tests/run/test_regime_run.py bounds of the slow run against Hill & Kapila's quasi-static field
+    (tubedem.study.quasi_static.quasi_static_of_run)."""
+    return {"qs_total_piston_late_u1": qs["total"]["piston_over_dem_late_median"],
+            "qs_added_piston_late_u1": qs["added"]["piston_over_dem_late_median"],
+            "qs_total_half_depth_u1": qs["total"]["half_depth_over_dem"],
+            "qs_in_situ_compaction_u1": qs["in_situ_compaction_over_law"]["median"],
+            "qs_decay_length_ratio_u1": qs["stress_decay_length_m"] / qs["friction_length_m"]}
+
+
 def regime_measure(out: Path, seeds: int, jobs: int) -> dict:
     """tests/run/test_regime_run.py's preloaded bed at 1 and 16 m/s and its law run, per seed, each held against the
     continuum calibrated on it (tubedem.study.regime): what that test bounds."""
@@ -182,6 +196,7 @@ def regime_measure(out: Path, seeds: int, jobs: int) -> dict:
     from tubedem.study.law import measure_law, write_law
     from tubedem.study.predict import calibrate, predict
     from tubedem.study.rate_law import read_law_table
+    from tubedem.study.quasi_static import quasi_static_of_run
     from tubedem.study.regime import run_regime
 
     runs = {}
@@ -197,7 +212,7 @@ def regime_measure(out: Path, seeds: int, jobs: int) -> dict:
                 runs.setdefault(p.seed, {})[name] = tubedem.open_run(d / "runs" / p.label)
     q = {k: [] for k in ("preload_stress_pa", "mach_lead_continuum_u1", "decay_rate_continuum_u1", "decay_rate_dem_u1",
                          "mach_lead_dem_u1", "mach_lead_dem_u16", "mach_lead_continuum_u16", "amplitude_late_dem_pa_u16",
-                         "amplitude_late_dem_pa_u1")}
+                         "amplitude_late_dem_pa_u1", *QUASI_STATIC)}
     used = []
     for seed, r in sorted(runs.items()):
         if len(r) < 3:
@@ -208,6 +223,11 @@ def regime_measure(out: Path, seeds: int, jobs: int) -> dict:
             run = r[u]
             cal, law = calibrate(run.summary, run.profiles, table)
             res[u] = run_regime(predict(run.summary, run.profiles, cal, law), run.profiles, run.summary)[0]
+            if u == "u1":
+                qs = quasi_static_of_run(run, json.loads((out / f"law_{seed}.json").read_text()),
+                                         cal.friction_length_m, cal.time_s)
+                for k, v in quasi_static_quantities(qs).items():
+                    q[k].append(v)
         used.append(seed)
         q["preload_stress_pa"].append(r["u1"].summary["preload_stress_pa"])
         for u in ("u1", "u16"):

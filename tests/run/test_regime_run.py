@@ -34,6 +34,7 @@ def regimes(tmp_path_factory):
         run = tubedem.open_run(run_scene(_scene(u), root / f"u{u:g}", f"u{u:g}"))
         cal, law = calibrate(run.summary, run.profiles, table)
         out[u] = (run.summary, run_regime(predict(run.summary, run.profiles, cal, law), run.profiles, run.summary)[0])
+        out[f"run_{u:g}"] = (run, cal)
     out["root"] = root
     return out
 
@@ -56,6 +57,13 @@ def test_the_regime_command_measures_a_sweep_as_the_library_does(regimes):
         _, r = regimes[u]
         assert got[u]["mach_lead_dem"] == pytest.approx(r.mach_lead_dem, rel=1e-9)
         assert got[u]["mach_lead_continuum"] == pytest.approx(r.mach_lead_continuum, rel=1e-6)
+    # the preloaded sweep is held against the quasi-static field too, as the library does it
+    from tubedem.study.quasi_static import quasi_static_of_run
+
+    run, cal = regimes["run_1"]
+    want = quasi_static_of_run(run, json.loads((root / "law.json").read_text()), cal.friction_length_m, cal.time_s)
+    qs = {r["piston_speed_m_s"]: r for r in json.loads((root / "regime.json").read_text())["quasi_static"]}
+    assert qs[1.0]["total"]["half_depth_over_dem"] == pytest.approx(want["total"]["half_depth_over_dem"], rel=1e-9)
     proc = run_cli("regime", root / "u1", "--law", root / "law.json")
     assert proc.returncode == 2 and "no sweep.csv" in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
 
@@ -97,3 +105,22 @@ def test_above_the_critical_speed_the_dem_keeps_a_finite_leading_shock(regimes):
     assert r.amplitude_late_dem_pa < bounds("regime", "amplitude_late_dem_pa_u16")[1]
     lo, _ = bounds("regime", "amplitude_late_dem_pa_u1")
     assert max(lo, 0.0) < regimes[1.0][1].amplitude_late_dem_pa <= slow_hi
+
+
+def test_the_slow_run_follows_the_quasi_static_field(regimes):
+    """Hill & Kapila section 4.2 at 1 m/s (t~ of about 5): the DEM's own stress decays over delta/(mu_mob K),
+    its grains compact in place as the law's bed does at their stress, and their displacements fall with depth
+    as the quasi-static field's (total form) does; each within the 99% interval of six other seeds
+    (bench/seeds.json 'regime', tubedem.study.quasi_static)."""
+    import json
+
+    from tubedem.study.quasi_static import quasi_static_of_run
+
+    run, cal = regimes["run_1"]
+    q = quasi_static_of_run(run, json.loads((regimes["root"] / "law.json").read_text()), cal.friction_length_m, cal.time_s)
+    assert q["time_s"][-1] / cal.time_s > 3.0          # past the acoustic transient
+    for name, value in (("qs_decay_length_ratio_u1", q["stress_decay_length_m"] / q["friction_length_m"]),
+                        ("qs_in_situ_compaction_u1", q["in_situ_compaction_over_law"]["median"]),
+                        ("qs_total_half_depth_u1", q["total"]["half_depth_over_dem"])):
+        lo, hi = bounds("regime", name)
+        assert lo < value < hi, (name, value, lo, hi)

@@ -188,3 +188,33 @@ def test_solver_rejects_bad_arguments(kw):
     extra = {k: v for k, v in kw.items() if k not in args}
     with pytest.raises(ValueError):
         solve_piston(LAW, args["mach_piston"], args["t_end"], **extra)
+
+
+# ---------------------------------------------------------------- the preload's wall friction
+@pytest.mark.parametrize("preload", [0.1, 0.5])
+def test_preload_friction_reaches_the_quasi_static_total_form(preload):
+    """With the wall holding c_f (p~ + p~_pre) where the bed slides, the slow piston's pressure tends to the
+    quasi-static field that meets the preload (tubedem.study.quasi_static, form 'total'), not to F(P),
+    which holds the added stress only; the slip scale of the regularisation does not matter."""
+    from tubedem.study.quasi_static import QuasiStaticLaw
+
+    M = 0.02
+    times = [tau * EPS / M for tau in (3.0, 4.0, 5.0)]
+    q = np.concatenate([[0.0], np.geomspace(1e-9, 2000.0, 8000)])
+    field = QuasiStaticLaw(preload + q, PHI0 / LAW.psi(q), preload, PHI0, 1.0)
+    got = {}
+    for share in (1e-2, 1e-4):
+        sol = solve_piston(LAW, M, times[-1], n_cells=1000, cfl=5.0, length=25.0, output_times=times,
+                           preload=preload, slip_share=share)
+        got[share] = [float(np.interp(t, sol.hist_t, sol.hist_piston_p)) for t in times]
+        assert np.all(sol.M[:, -10:] == 0.0)           # the bed far ahead stays at rest
+    for t, p in zip(times, got[1e-4]):
+        total = float(field.piston_stress_pa([M * t], "total")[0]) - preload
+        assert p == pytest.approx(total, rel=0.01)
+        assert p > 1.5 * float(an.quasi_static_piston_pressure(t, M, LAW))
+    assert got[1e-2] == pytest.approx(got[1e-4], rel=2e-3)
+
+
+def test_preload_is_refused_when_negative():
+    with pytest.raises(ValueError, match="preload"):
+        solve_piston(LAW, 0.1, 1.0, preload=-0.1)

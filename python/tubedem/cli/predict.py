@@ -23,6 +23,9 @@ def add_predict_parser(sub):
                    help="a bed at zero load: the pressure at which S0, hence a0 and the Mach numbers, are taken "
                         "(Pa, default 1e5); the dimensional prediction does not depend on it. A preloaded bed "
                         "(preload.stress_pa) has its own")
+    p.add_argument("--preload-friction", action="store_true",
+                   help="on a preloaded run, the continuum's wall holds mu K times the preload too where the bed slides "
+                        "(a Coulomb wall; default: the added stress only)")
     p.add_argument("--cells", type=int, default=1500, help="mass cells of the solver, 100..100000 (default 1500)")
     p.add_argument("--out", default="predict.json", metavar="FILE", help="the full comparison (default predict.json)")
     p.add_argument("--plot", metavar="FILE", help="stress profiles, front amplitude and position, side by side")
@@ -54,7 +57,7 @@ def cmd_predict(args) -> dict:
                 raise UserInputError(f"--calibration {args.calibration}: summary.json has no {key}; allowed: a run "
                                      f"with output.friction_length_fit = true")
     cal, law = calibrate(s, run.profiles, read_law_table(args.law, args.law_rate), preload_pa=args.preload_pa, calibration=calib)
-    result = predict(s, run.profiles, cal, law, n_cells=args.cells)
+    result = predict(s, run.profiles, cal, law, n_cells=args.cells, preload_friction=args.preload_friction)
     try:
         write_json_atomic(Path(args.out), result, indent=1)
     except OSError as exc:

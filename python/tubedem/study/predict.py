@@ -180,8 +180,12 @@ def leading_front(s_m: np.ndarray, sigma_pa: np.ndarray, window_m: float, floor_
     return float(x), amp
 
 
-def predict(summary: dict, profiles, cal: Calibration, law: TabulatedLaw, *, n_cells: int = 1500) -> dict:
-    """The continuum solution at the DEM's frame times, beside the DEM's profiles and fronts."""
+def predict(summary: dict, profiles, cal: Calibration, law: TabulatedLaw, *, n_cells: int = 1500,
+            preload_friction: bool = False) -> dict:
+    """The continuum solution at the DEM's frame times, beside the DEM's profiles and fronts.
+
+    ``preload_friction``: on a preloaded bed, the wall holds mu K times the preload too where the bed
+    slides (``solve_piston(preload=...)``), as a Coulomb wall does; by default it holds the added stress only."""
     from tubedem.theory.continuum import solve_piston
 
     step = np.asarray(profiles.step)
@@ -196,8 +200,9 @@ def predict(summary: dict, profiles, cal: Calibration, law: TabulatedLaw, *, n_c
     if frames.size < 2:
         raise UserInputError("the run has fewer than 2 frames after the start; allowed: more output.frames")
     t_end = float(t_dem[frames[-1]]) / cal.time_s
+    pre = float(summary.get("preload_stress_pa") or 0.0) / cal.axial_stress_pa if preload_friction else 0.0
     sol = solve_piston(law, cal.mach_piston, t_end, friction=1.0, n_cells=n_cells,
-                       output_times=t_dem[frames] / cal.time_s)
+                       output_times=t_dem[frames] / cal.time_s, preload=pre)
     dim = sol.dimensional(cal.scaling)
     rows = []
     v_dem = -np.asarray(profiles.vz_m_s, float) if "vz_m_s" in profiles.columns else np.full_like(sig_dem, np.nan)
@@ -230,7 +235,7 @@ def predict(summary: dict, profiles, cal: Calibration, law: TabulatedLaw, *, n_c
            for r in rows if r["amplitude_dem_pa"] > 0 and r["amplitude_continuum_pa"] > 0]
     pos = [(r["front_continuum_m"] - r["front_dem_m"]) for r in rows
            if math.isfinite(r["front_dem_m"]) and math.isfinite(r["front_continuum_m"])]
-    return {"calibration": cal.as_dict(), "frames": rows, "continuum_shock": hist,
+    return {"calibration": cal.as_dict(), "preload_friction": bool(pre > 0), "frames": rows, "continuum_shock": hist,
             "amplitude_rel_diff": {"median": float(np.median(amp)) if amp else None,
                                    "largest": float(max(amp, key=abs)) if amp else None},
             "front_position_diff_m": {"median": float(np.median(pos)) if pos else None,

@@ -31,7 +31,8 @@ import numpy as np
 
 from tubedem.errors import UserInputError
 
-__all__ = ["QuasiStaticLaw", "quasi_static_of_run", "quasi_static_of_runs", "FORMS", "EARLIEST_SCALED_TIME"]
+__all__ = ["QuasiStaticLaw", "quasi_static_of_run", "quasi_static_of_runs", "quasi_static_numbers", "FORMS",
+           "EARLIEST_SCALED_TIME"]
 
 FORMS = ("total", "added")
 EARLIEST_SCALED_TIME = 3.0      # the acoustic transient decays as e^(-t~/2): 22% left at t~ = 3
@@ -294,3 +295,11 @@ def quasi_static_of_runs(runs, law_path, histories) -> tuple[list[dict], list[di
                  scaled_time_end=float(q["time_s"][-1]) / float(cal["time_s"]))
         out.append(q)
     return out, left
+
+
+def quasi_static_numbers(q: dict) -> dict:
+    """One run's result of :func:`quasi_static_of_runs` without its histories and profile: the numbers."""
+    keep = ("run", "piston_speed_m_s", "mach_piston", "scaled_time_end", "friction_length_m", "stress_decay_length_m",
+            "in_situ_compaction_over_law", "preload_pa", "phi_pre", "total", "added", "total_fitted_length",
+            "added_fitted_length", "continuum")
+    return {k: q[k] for k in keep if k in q}

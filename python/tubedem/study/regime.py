@@ -268,10 +268,11 @@ def summarise(runs: list[RunRegime]) -> dict:
             "dem_friction_wave_over_hill_kapila": ratio(dem["mach_crit_friction_wave"])}
 
 
-def regime_of_runs(runs, law_path, preload_pa: float | None = None, n_cells: int = 1500):
+def regime_of_runs(runs, law_path, preload_pa: float | None = None, n_cells: int = 1500, preload_friction: bool = False):
     """Every run (:class:`tubedem.api.RunResult`) against the continuum calibrated on it with the bed's law
     (``law_path``, `tubedem law`): (the runs' :class:`RunRegime`, their front histories, and the runs the
-    rules or the continuum solver cannot measure, each with its one-line reason)."""
+    rules or the continuum solver cannot measure, each with its one-line reason); ``preload_friction``: the
+    continuum's wall holds the preload's share too where the bed slides (:func:`tubedem.study.predict.predict`)."""
     from tubedem.study.rate_law import read_law_table
     from tubedem.study.predict import calibrate, predict
 
@@ -280,7 +281,7 @@ def regime_of_runs(runs, law_path, preload_pa: float | None = None, n_cells: int
     for r in runs:
         try:
             cal, law = calibrate(r.summary, r.profiles, table, preload_pa=preload_pa)
-            pred = predict(r.summary, r.profiles, cal, law, n_cells=n_cells)
+            pred = predict(r.summary, r.profiles, cal, law, n_cells=n_cells, preload_friction=preload_friction)
             rr, h = run_regime(pred, r.profiles, r.summary)
         except UserInputError as exc:
             left.append({"label": r.path.name, "status": "not measured", "error": str(exc)})

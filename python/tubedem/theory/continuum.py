@@ -4,7 +4,8 @@ Solves the Lagrangian mass and momentum equations of Hill & Kapila, section 3 (t
 solution" of section 4.3 and its Fig. 4; equations and scheme in docs/theory.md, section 1.7), in
 the compressibility scaling of ``tubedem.theory.compaction`` (p~ = S0 p, h~ = h/l_f, t~ = a0 t/l_f,
 M = u/a0, psi = rho0/rho):  d psi/dt = dM/dh,  dM/dt = -d(p + q)/dh - c_f p, with c_f = 1 (c_f = 0:
-no friction) and q a von Neumann-Richtmyer plus linear artificial viscosity. Staggered finite
+no friction; a preloaded bed's wall can hold its preload's share too, ``preload``) and q a von
+Neumann-Richtmyer plus linear artificial viscosity. Staggered finite
 volumes (psi in cells, M at nodes; conservative, so captured shocks obey the jump conditions) are
 advanced with the L-stable two-stage SDIRK scheme; each stage is one tridiagonal Newton solve in
 the nodal velocities. The implicit step is essential: the Lagrangian sound speed
@@ -80,10 +81,11 @@ class ContinuumSolution:
 class _Stepper:
     """Implicit SDIRK2 stepping of the staggered Lagrangian system on the active cells."""
 
-    def __init__(self, law, mach, friction, dh, c_quad, c_lin):
+    def __init__(self, law, mach, friction, dh, c_quad, c_lin, preload=0.0, slip_mach=1.0):
         self.law, self.mach, self.cf, self.dh = law, mach, friction, dh
         self.cq, self.cl = c_quad, c_lin
         self.psi_min = law.psi_min
+        self.pre, self.slip = preload, slip_mach
 
     def _state(self, d, bpsi, a, z):
         psi = bpsi + (a / self.dh) * d
@@ -133,6 +135,12 @@ class _Stepper:
             dpd = dp * r_dh
             res = m[1:n] - bm[1:n] + r_dh * (s[1:] - s[:-1]) + acf * (p[:-1] + p[1:])
             diag = 1.0 - r_dh * (ds[1:] + ds[:-1]) + acf * (dpd[:-1] - dpd[1:])
+            if self.pre > 0.0:
+                # the wall's hold on the preload, Coulomb in the direction of slip (tanh of M/slip: a bed
+                # at rest carries none of it, one sliding faster than slip all of it)
+                th = np.tanh(m[1:n] / self.slip)
+                res = res + 2.0 * acf * self.pre * th
+                diag = diag + 2.0 * acf * self.pre * (1.0 - th * th) / self.slip
             upper = r_dh * ds[1:-1] + acf * dpd[1:-1]
             lower = r_dh * ds[1:-1] - acf * dpd[1:-1]
             *_, delta, info = dgtsv(lower, diag, upper, -res, 1, 1, 1, 1)
@@ -218,8 +226,14 @@ def solve_piston(law: CompactionLaw, mach_piston: float, t_end: float, *, fricti
                  n_cells: int = 2000, length: float | None = None, output_times=None,
                  cfl: float = 1.0, dt_max: float | None = None, c_quad: float = 1.0,
                  c_lin: float = 1.0, tol: float = 1e-10, buffer_cells: int = 96,
-                 max_steps: int = 200_000) -> ContinuumSolution:
+                 max_steps: int = 200_000, preload: float = 0.0, slip_share: float = 1e-3) -> ContinuumSolution:
     """Impulsively started piston at constant Mach ``mach_piston`` into a bed at rest (dimensionless).
+
+    ``preload``: the scaled axial stress p~_pre the bed carries before the piston moves (its pressures
+    p~ are measured from it). By default the wall holds c_f p~ of the added stress only. With
+    ``preload`` > 0 it holds c_f (p~ + p~_pre) where the bed slides, as a Coulomb wall does: the preload's part
+    is c_f p~_pre tanh(M/M_s), with M_s = ``slip_share`` M_p. A bed at rest carries none of it, so the
+    undisturbed bed stays at rest, and a bed sliding much faster than M_s carries all of it.
 
     The tube h~ in [0, length] (default: 5% beyond the zero-friction shock, the fastest wave) is cut
     into ``n_cells`` equal mass cells; the far end is rigid but is never reached by the disturbance.
@@ -233,6 +247,10 @@ def solve_piston(law: CompactionLaw, mach_piston: float, t_end: float, *, fricti
         raise ValueError(f"friction must be >= 0, got {friction}")
     if n_cells < 20:
         raise ValueError(f"n_cells must be >= 20, got {n_cells}")
+    if not (preload >= 0.0 and math.isfinite(preload)):
+        raise ValueError(f"preload must be a finite number >= 0, got {preload}")
+    if not slip_share > 0.0:
+        raise ValueError(f"slip_share must be > 0, got {slip_share}")
     sw = zero_friction_shock(mach_piston, law)
     c0 = float(np.sqrt(-law.dpt_dpsi(1.0)))
     if length is None:
@@ -244,7 +262,7 @@ def solve_piston(law: CompactionLaw, mach_piston: float, t_end: float, *, fricti
         output_times = np.linspace(0.0, t_end, 7)
     out_t = np.unique(np.clip(np.asarray(output_times, float), 0.0, t_end))
     dt_max = dt_max if dt_max is not None else math.inf
-    stepper = _Stepper(law, mach_piston, friction, dh, c_quad, c_lin)
+    stepper = _Stepper(law, mach_piston, friction, dh, c_quad, c_lin, preload, slip_share * mach_piston)
     m_tol = tol * max(mach_piston, 1e-6)
 
     psi = np.ones(n_cells)
