@@ -27,6 +27,8 @@ from tubedem.study.sweep import Sweep, plan  # noqa: E402
 from harness import provenance, provenance_line, reanalyse_runs  # noqa: E402
 from tubedem.io.atomic import write_json_atomic  # noqa: E402
 
+HEATING_SCENE = SMALL_SCENE.replace("fit_frames = 2", "fit_frames = 2\nwall_heating = true").replace(
+    'name = "small"', 'name = "small_heating"')
 SCENES = {
     "demo": (ROOT / "inputs" / "scenes" / "default.toml").read_text(),     # the README's demo digest
     "moving": SMALL_SCENE,
@@ -35,6 +37,9 @@ SCENES = {
     "janssen": JANSSEN_SCENE,
     # the small scene's piston stage on LAMMPS, from the same LIGGGHTS packing (tests/engines/test_lammps_run.py)
     "moving_lammps": SMALL_SCENE + '\n[numerics]\nengine = "lammps"\n',
+    # the same with the wall's frictional heating on, on both engines (tests/engines/test_lammps_run.py)
+    "heating": HEATING_SCENE,
+    "heating_lammps": HEATING_SCENE + '\n[numerics]\nengine = "lammps"\n',
     "unload": UNLOAD_SCENE,                 # tests/run/test_unload_run.py: pressed to 5 MPa and unloaded
     "shock": SHOCK_SCENE,
     "shock_loose": SHOCK_SCENE.replace("solid_fraction = 0.55", "solid_fraction = 0.45")
@@ -143,6 +148,11 @@ def main() -> int:
         report["lammps_against_liggghts"] = lammps_pairs(Path(args.out), args.seeds)
     elif "lammps_against_liggghts" in old:
         report["lammps_against_liggghts"] = {**old["lammps_against_liggghts"], "kept_from_an_earlier_run": True}
+    if {"heating", "heating_lammps"} <= set(chosen):
+        report["heating_lammps_against_liggghts"] = heating_pairs(Path(args.out), args.seeds)
+    elif "heating_lammps_against_liggghts" in old:
+        report["heating_lammps_against_liggghts"] = {**old["heating_lammps_against_liggghts"],
+                                                     "kept_from_an_earlier_run": True}
     if "janssen" not in chosen or not {"moving", "held"} <= set(chosen):
         for k in ("janssen_analysis_variations", "held_against_moving"):
             if k in old:
@@ -283,6 +293,18 @@ def lammps_pairs(out: Path, seeds: int) -> dict:
             **{f"{k}_rel_diff": stats([v["moving_lammps"][k] / v["moving"][k] - 1 for v in pairs.values()]) for k in keys},
             "piston_steps_diff": stats([v["moving_lammps"]["steps"]["piston"] - v["moving"]["steps"]["piston"]
                                         for v in pairs.values()])}
+
+
+HEATING_KEYS = ("wall_frictional_power_final_w", "wall_heat_flux_max_w_m2", "wall_temperature_rise_max_k")
+
+
+def heating_pairs(out: Path, seeds: int) -> dict:
+    """The wall's frictional heating, LAMMPS over LIGGGHTS - 1, seed by seed, on the same packing.data, and each
+    engine's heating over its piston work (tests/engines/test_lammps_run.py)."""
+    pairs = paired_summaries(out, ("heating", "heating_lammps"), seeds)
+    return {"runs": len(pairs), "seeds": sorted(pairs),
+            **{f"{k}_rel_diff": stats([v["heating_lammps"][k] / v["heating"][k] - 1 for v in pairs.values()])
+               for k in HEATING_KEYS}}
 
 
 def write(report: dict, seeds: int) -> int:

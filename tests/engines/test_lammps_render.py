@@ -92,9 +92,7 @@ def test_only_the_effects_a_scene_calls_for():
 
 @pytest.mark.parametrize("edit, key", [
     ({"physics__cohesion_energy_density_j_m3": 1e3}, "cohesion"),
-    ({"output__wall_heating": True}, "wall_heating"),
     ({"piston__hold_frames": 2}, "piston.hold_frames"),
-    ({"output__dump_format": "binary"}, "output.dump_format"),
     ({"output__restart_every_frames": 5}, "restart_files"),
 ])
 def test_what_lammps_does_not_render_is_refused(edit, key):
@@ -105,9 +103,9 @@ def test_what_lammps_does_not_render_is_refused(edit, key):
 def test_the_command_line_refuses_it_in_one_line_before_anything_runs(tmp_path):
     text = SMALL_SCENE + '\n[numerics]\nengine = "lammps"\n'
     path = tmp_path / "s.toml"
-    path.write_text(text.replace("[output]", "[output]\nwall_heating = true"))
+    path.write_text(text.replace("[output]", "[output]\nrestart_every_frames = 5"))
     proc = run_cli("run", path, "--out", tmp_path / "run")
-    assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1 and "wall_heating" in proc.stderr
+    assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1 and "restart_files" in proc.stderr
     assert not (tmp_path / "run").exists()
 
 
@@ -142,3 +140,22 @@ def test_render_engine_lammps_writes_the_piston_stage_and_refuses_what_lammps_ca
     proc = run_cli("render", rect, "--engine", "lammps", "--out", tmp_path / "rect")
     assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1 and "tube.section" in proc.stderr
     assert not (tmp_path / "rect").exists()
+
+
+def test_binary_frames_are_lammps_binary_dumps():
+    """output.dump_format = 'binary': LAMMPS writes dump.<step>.bin, which names its own columns (today's format),
+    under LIGGGHTS' column names (colname), as the text frames do."""
+    text = render_piston(scene(output__dump_format="binary"), values(scene(output__dump_format="binary")))
+    dumps = [line for line in text.splitlines() if line.startswith("dump ")]
+    assert dumps and all("dumps/dump.*.bin" in line for line in dumps)
+
+
+def test_wall_heating_is_inc_heating_on_the_walls_contacts():
+    """output.wall_heating on LAMMPS: the frictional power of inputs/inc.heating, -F_wall . v_contact per grain,
+    with the tube force read from fix tube's contacts (columns 2-4), dumped and totalled as on LIGGGHTS."""
+    text = render_piston(scene(output__wall_heating=True), values(scene(output__wall_heating=True)))
+    power = [line for line in text.splitlines() if line.startswith("variable wall_power")]
+    assert power == ["variable wall_power atom -(f_tube[2]*v_vcx+f_tube[3]*v_vcy+f_tube[4]*v_vcz)"]
+    assert "f_force_tube" not in text.replace("colname", "")[:text.find("dump ")]
+    assert "v_P_wall" in next(line for line in text.splitlines() if line.startswith("thermo_style"))
+    assert any(line.startswith("dump ") and "v_wall_power" in line for line in text.splitlines())

@@ -22,9 +22,16 @@ def _sha(path):
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-def test_lammps_presses_the_same_bed_to_the_same_physics(small_run, small_scene_file, tmp_path):
+@pytest.fixture(scope="module")
+def lammps_run(small_scene_file, tmp_path_factory):
+    """The small scene's piston stage on LAMMPS (text frames)."""
+    return run_scene(small_scene_file.read_text() + '\n[numerics]\nengine = "lammps"\n',
+                     tmp_path_factory.mktemp("lammps"), "small_lammps")
+
+
+def test_lammps_presses_the_same_bed_to_the_same_physics(small_run, lammps_run):
     out, a, _ = small_run
-    run = run_scene(small_scene_file.read_text() + '\n[numerics]\nengine = "lammps"\n', tmp_path, "small_lammps")
+    run = lammps_run
     b = json.loads((run / "summary.json").read_text())
     assert b["piston_engine"] == "lammps" and b["piston_engine_version"] and a["piston_engine"] == "liggghts"
     assert _sha(run / "packing" / "packing.data") == _sha(out / "packing" / "packing.data")
@@ -42,3 +49,16 @@ def test_lammps_presses_the_same_bed_to_the_same_physics(small_run, small_scene_
     # and LAMMPS' own friction-length error, positive at every seed as LIGGGHTS' is
     assert all_positive("moving_lammps", "friction_length_rel_error")
     assert 0.0 < b["friction_length_rel_error"] < bounds("moving_lammps", "friction_length_rel_error")[1]
+
+
+def test_lammps_binary_frames_give_the_same_analysis_bit_for_bit(lammps_run, small_scene_file, tmp_path):
+    """output.dump_format = 'binary' on LAMMPS: its dump.<step>.bin frames (today's format, which names its own
+    columns) give the text frames' profiles byte for byte and their fit number for number."""
+    text = small_scene_file.read_text().replace("fit_frames = 2", 'fit_frames = 2\ndump_format = "binary"')
+    b = run_scene(text + '\n[numerics]\nengine = "lammps"\n', tmp_path, "small_lammps_bin")
+    a = json.loads((lammps_run / "summary.json").read_text())
+    assert sorted(p.suffix for p in (b / "dumps").iterdir()) == [".bin"] * a["frames"] + [".txt"]   # + columns.txt
+    assert (b / "profiles.csv").read_bytes() == (lammps_run / "profiles.csv").read_bytes()
+    binary = json.loads((b / "summary.json").read_text())
+    for key in ("friction_length_fit_m", "K", "mu_mobilised"):
+        assert binary[key] == a[key], key

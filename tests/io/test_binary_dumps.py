@@ -94,3 +94,40 @@ def test_liggghts_binary_dump_equals_its_full_precision_text_dump(tmp_path):
         for c in cols:
             assert np.array_equal(b[c], t[c]), c
     assert np.ptp(binary[-1]["vx"]) > 0 and np.ptp(binary[-1]["c_st[1]"]) > 0   # overlapping grains move
+
+
+def _lammps_frame(step, values, names, time=None, units="si", chunks=2) -> bytes:
+    """A frame in today's LAMMPS format (revision 2): magic string, byte order, revision, the header, the unit
+    style, the time flag (and time), the column names, then the chunks (tools/binary2txt.cpp reads it so)."""
+    n, size_one = values.shape
+    magic = b"DUMPCUSTOM"
+    head = np.array([-len(magic)], "<i8").tobytes() + magic + np.array([1, 2], "<i4").tobytes()
+    head += np.array([step, n], "<i8").tobytes() + np.array([0, 1, 1, 1, 1, 2, 2], "<i4").tobytes()
+    head += np.asarray([0, 1, 0, 1, 0, 1], "<f8").tobytes() + np.array([size_one, len(units)], "<i4").tobytes() + units.encode()
+    head += (b"\x01" + np.array([time], "<f8").tobytes()) if time is not None else b"\x00"
+    cols = " ".join(names).encode()
+    head += np.array([len(cols)], "<i4").tobytes() + cols + np.array([chunks], "<i4").tobytes()
+    body = b""
+    for part in np.array_split(values, chunks):
+        body += np.array([part.size], "<i4").tobytes() + part.astype("<f8").tobytes()
+    return head + body
+
+
+def test_todays_lammps_frames_name_their_own_columns(tmp_path):
+    """Today's LAMMPS binary dump needs no columns.txt: its frames carry their column names and the time."""
+    rng = np.random.default_rng(7)
+    ids = rng.permutation(np.arange(1, 31)).astype(float)
+    vals = np.column_stack([ids, rng.random((30, 2))])
+    path = tmp_path / "dump.5.bin"
+    path.write_bytes(_lammps_frame(5, vals, ["id", "x", "f_force_tube[1]"], time=2.5e-6) +
+                     _lammps_frame(6, vals[::-1], ["id", "x", "f_force_tube[1]"], units=""))
+    a, b = read_dump(path)
+    assert (a.timestep, b.timestep) == (5, 6) and a.time_s == 2.5e-6 and b.time_s is None
+    order = np.argsort(ids)
+    assert a.names == ("id", "x", "f_force_tube[1]") and np.array_equal(a["f_force_tube[1]"], vals[order, 2])
+    assert np.array_equal(b["x"], a["x"]) and a.boundary == ("ff", "ff", "ss")
+    bad = bytearray(_lammps_frame(5, vals, ["id", "x", "y"]))
+    bad[8:18] = b"DUMPATOMS!"
+    path.write_bytes(bytes(bad))
+    with pytest.raises(DumpError, match="not a little-endian LAMMPS dump custom"):
+        read_dump(path)

@@ -38,7 +38,10 @@ __all__ = ["RENDERED_EFFECTS", "check_scene", "render_piston", "lammps_values", 
 
 # what the LAMMPS stage renders; any other effect of a scene's piston stage is refused
 RENDERED_EFFECTS = ("gravity", "grain_friction", "tube_wall_friction", "piston_friction", "end_plate_friction",
-                    "damping", "per_atom_stress", "wall_forces", "velocities", "stability_instruments")
+                    "damping", "per_atom_stress", "wall_forces", "velocities", "wall_heating", "stability_instruments")
+
+# LIGGGHTS' stored tube force f_force_tube[1..3] is LAMMPS' fix wall/gran contacts, columns 2..4
+TUBE_FORCE = {"f_force_tube[1]": "f_tube[2]", "f_force_tube[2]": "f_tube[3]", "f_force_tube[3]": "f_tube[4]"}
 
 LAMMPS_VAR_DOCS = {**VAR_DOCS,
                    "lid_z": "m, the piston face at step 0 (the top of the bed)",
@@ -97,9 +100,6 @@ def check_scene(scene: Scene) -> None:
     if scene.preload.stress_pa > 0:
         raise SceneError("scene key preload.stress_pa: the preloaded bed is handed to the piston stage in a LIGGGHTS "
                          "restart file (its contacts' tangential springs with it); allowed: 0, or numerics.engine = 'liggghts'")
-    if scene.output.dump_format != "text":
-        raise SceneError("scene key output.dump_format = 'binary': the LAMMPS stage writes text frames; "
-                         "allowed: 'text', or numerics.engine = 'liggghts'")
 
 
 def _contact(on: dict, friction_effect: str, mu: str) -> str:
@@ -118,6 +118,17 @@ def lammps_values(values: dict, scene: Scene, radius_min_m: float, lid_z_m: floa
                 "tangential_damping": tangential_damping_ratio(m.poisson_ratio),
                 "rayleigh_time": rayleigh_time_s(radius_min_m, m.density_kg_m3, m.youngs_modulus_pa, m.poisson_ratio)})
     return out
+
+
+def wall_heating_lines() -> list[str]:
+    """inputs/inc.heating (the frictional power each grain dissipates at the tube wall) for LAMMPS: the same
+    lines, with LIGGGHTS' stored tube force read from LAMMPS' wall contacts."""
+    from tubedem.engines.includes import include_text
+
+    text = include_text("inc.heating")
+    for a, b in TUBE_FORCE.items():
+        text = text.replace(a, b)
+    return ["# as inputs/inc.heating, with the tube force from fix tube's contacts:", *text.splitlines()]
 
 
 def render_piston(scene: Scene, values: dict) -> str:
@@ -168,6 +179,9 @@ def render_piston(scene: Scene, values: dict) -> str:
     thermo = ["step", "atoms", "ke", "v_F_pist"]
     if "wall_forces" in on:
         thermo += ["v_F_end", "v_F_tube"]
+    if "wall_heating" in on:
+        body += wall_heating_lines()
+        thermo += [f"v_{t}" for t in BY_NAME["wall_heating"].thermo]
     if "stability_instruments" in on:
         body += ["# energy and momentum budgets every step, as inputs/inc.budget, and LIGGGHTS' two time-step",
                  "# checks: dt over the Rayleigh time of the smallest grain, and over the Hertz time of a",
@@ -192,8 +206,7 @@ def render_piston(scene: Scene, values: dict) -> str:
     cols = dump_columns(on, scene.section.kind)
     ext = frame_suffix(scene)
     # LIGGGHTS' column names: the tube's stored force is f_force_tube[1..3], LAMMPS' contacts[2..4]
-    lmp_cols = [{"f_force_tube[1]": "f_tube[2]", "f_force_tube[2]": "f_tube[3]",
-                 "f_force_tube[3]": "f_tube[4]"}.get(c, c) for c in cols]
+    lmp_cols = [TUBE_FORCE.get(c, c) for c in cols]
     rename = " ".join(f"colname {a} {b}" for a, b in zip(lmp_cols, cols) if a != b)
     def dump(name, every):
         return (f"dump {name} all custom {every} ${{out_dir}}/dumps/dump.*.{ext} {' '.join(lmp_cols)}",

@@ -12,8 +12,10 @@ line; non-finite values (``nan``, ``inf``) are read as such and reported by
 :meth:`Frame.has_nonfinite`. Files ending in ``.bin`` are LAMMPS binary dumps (what ``dump custom``
 writes for a ``.bin`` file name: per frame the timestep and atom count as 64-bit integers, the
 triclinic flag and boundary codes as 32-bit integers, the box as doubles, then the per-atom values as
-double chunks, one per writing process), read with ``numpy.frombuffer`` without a text parse; they
-carry no column names, which come from the ``columns`` argument or a ``columns.txt`` file beside them.
+double chunks, one per writing process), read with ``numpy.frombuffer`` without a text parse. The
+LIGGGHTS format carries no column names, which come from the ``columns`` argument or a ``columns.txt``
+file beside them. Today's LAMMPS opens each frame with a magic string ("DUMPCUSTOM"), its byte order and a
+format revision, and from revision 2 on it carries the unit style, the time and the column names itself.
 """
 from __future__ import annotations
 
@@ -199,18 +201,18 @@ def _parse(lines: list[str], path: str) -> list[Frame]:
 _BOUNDARY = {0: "p", 1: "f", 2: "s", 3: "m"}
 
 
-def _binary_names(path: Path, columns) -> list[str]:
+def _binary_names(path: Path, columns) -> list[str] | None:
+    """The column names of a binary dump: ``columns``, else columns.txt beside it, else None (a dump of
+    today's LAMMPS names them itself)."""
     if columns is not None:
         return list(columns)
-    side = path.parent / COLUMNS_FILE
     try:
-        return side.read_text().split()
+        return (path.parent / COLUMNS_FILE).read_text().split()
     except OSError:
-        raise DumpError(path, None, f"a binary dump carries no column names: pass columns= or write them "
-                        f"into {side}") from None
+        return None
 
 
-def _parse_binary(buf: bytes, path: str, names: list[str]) -> list[Frame]:
+def _parse_binary(buf: bytes, path: str, names: list[str] | None) -> list[Frame]:
     frames: list[Frame] = []
     pos, end = 0, len(buf)
 
@@ -223,15 +225,42 @@ def _parse_binary(buf: bytes, path: str, names: list[str]) -> list[Frame]:
         pos += size
         return out
 
+    def text(what: str) -> str:
+        n = int(take("<i4", 1, what)[0])
+        return bytes(take("u1", n, what)).decode("ascii", "replace") if n > 0 else ""
+
     while pos < end:
-        timestep, n_atoms = (int(v) for v in take("<i8", 2, "the header"))
+        timestep = int(take("<i8", 1, "the header")[0])
+        revision = 0
+        if timestep < 0:
+            # today's LAMMPS: a magic string, the byte order, a format revision, then the header
+            magic = bytes(take("u1", -timestep, "the magic string")).decode("ascii", "replace")
+            endian, revision = (int(v) for v in take("<i4", 2, "the header"))
+            if magic != "DUMPCUSTOM" or endian != 1:
+                raise DumpError(path, None, f"frame {len(frames) + 1}: magic string {magic!r}, byte order {endian}: "
+                                f"not a little-endian LAMMPS dump custom")
+            timestep = int(take("<i8", 1, "the header")[0])
+        n_atoms = int(take("<i8", 1, "the header")[0])
         triclinic = int(take("<i4", 1, "the header")[0])
         codes = take("<i4", 6, "the boundary codes")
         bounds = take("<f8", 9 if triclinic else 6, "the box").copy()
-        size_one, n_chunks = (int(v) for v in take("<i4", 2, "the header"))
-        if n_atoms < 0 or size_one != len(names) or n_chunks < 0:
-            raise DumpError(path, None, f"frame {len(frames) + 1}: {size_one} values per atom, {len(names)} "
-                            f"column names ({' '.join(names)}), {n_atoms} atoms: not a dump of these columns")
+        size_one = int(take("<i4", 1, "the header")[0])
+        time_s = None
+        frame_names = names
+        if revision > 1:
+            # the unit style, the time (when dumped) and the column names of the frame itself
+            text("the unit style")
+            if int(take("u1", 1, "the time flag")[0]):
+                time_s = float(take("<f8", 1, "the time")[0])
+            own = text("the column names").split()
+            frame_names = own if names is None else names
+        if frame_names is None:
+            raise DumpError(path, None, f"a binary dump carries no column names: pass columns= or write them "
+                            f"into {Path(path).parent / COLUMNS_FILE}")
+        n_chunks = int(take("<i4", 1, "the header")[0])
+        if n_atoms < 0 or size_one != len(frame_names) or n_chunks < 0:
+            raise DumpError(path, None, f"frame {len(frames) + 1}: {size_one} values per atom, {len(frame_names)} "
+                            f"column names ({' '.join(frame_names)}), {n_atoms} atoms: not a dump of these columns")
         chunks = [take("<f8", int(take("<i4", 1, "a chunk size")[0]), "the atom values") for _ in range(n_chunks)]
         # one chunk (one writing process) is a view of the file's bytes: no copy before the columns
         data = chunks[0] if len(chunks) == 1 else (np.concatenate(chunks) if chunks else np.empty(0))
@@ -239,12 +268,12 @@ def _parse_binary(buf: bytes, path: str, names: list[str]) -> list[Frame]:
             raise DumpError(path, None, f"frame {len(frames) + 1}: {data.size} values for {n_atoms} atoms x {size_one}")
         data = data.reshape(n_atoms, size_one)
         # each column taken once, in id order: the frame's values are copied once, column by column
-        order = np.argsort(data[:, names.index("id")], kind="stable") if "id" in names else slice(None)
+        order = np.argsort(data[:, frame_names.index("id")], kind="stable") if "id" in frame_names else slice(None)
         boundary = tuple(_BOUNDARY.get(int(a), "?") + _BOUNDARY.get(int(b), "?") for a, b in codes.reshape(3, 2))
         frames.append(Frame(
-            timestep=timestep, time_s=None, box=bounds[:6].reshape(3, 2).copy(),
-            columns={name: np.ascontiguousarray(data[order, c]) for c, name in enumerate(names)},
-            tilt=bounds[6:].copy() if triclinic else None, boundary=boundary, source=path, names=tuple(names)))
+            timestep=timestep, time_s=time_s, box=bounds[:6].reshape(3, 2).copy(),
+            columns={name: np.ascontiguousarray(data[order, c]) for c, name in enumerate(frame_names)},
+            tilt=bounds[6:].copy() if triclinic else None, boundary=boundary, source=path, names=tuple(frame_names)))
     return frames
 
 
