@@ -92,7 +92,6 @@ def test_only_the_effects_a_scene_calls_for():
 
 @pytest.mark.parametrize("edit, key", [
     ({"physics__cohesion_energy_density_j_m3": 1e3}, "cohesion"),
-    ({"piston__hold_frames": 2}, "piston.hold_frames"),
     ({"output__restart_every_frames": 5}, "restart_files"),
 ])
 def test_what_lammps_does_not_render_is_refused(edit, key):
@@ -159,3 +158,18 @@ def test_wall_heating_is_inc_heating_on_the_walls_contacts():
     assert "f_force_tube" not in text.replace("colname", "")[:text.find("dump ")]
     assert "v_P_wall" in next(line for line in text.splitlines() if line.startswith("thermo_style"))
     assert any(line.startswith("dump ") and "v_wall_power" in line for line in text.splitlines())
+
+
+def test_a_held_or_unloaded_piston_freezes_or_turns_its_displacement():
+    """piston.hold_frames and piston.unload on LAMMPS: the piston moves by its displacement, so a hold fixes the
+    displacement where the target stopped it and an unloading runs it back from there at the loading speed;
+    the velocity the budget reads follows (0, then +u), and the log lines that date the turn are LIGGGHTS'."""
+    held = render_piston(scene(piston__hold_frames=2), values(scene(piston__hold_frames=2))).splitlines()
+    i = held.index("include inputs/inc.target")
+    assert held[i + 2:i + 4] == ["variable piston_dz equal $(v_piston_dz:%.17g)", "variable piston_vz equal 0.0"]
+    assert any(line.startswith('print "tubedem: piston held from step ${final_step}') for line in held)
+    edits = {"piston__hold_frames": 2, "piston__unload": True, "output__friction_length_fit": False}
+    both = render_piston(scene(**edits), values(scene(**edits)))
+    assert both.index("variable piston_vz equal 0.0") < both.index("variable piston_vz equal ${piston_speed}")
+    assert "variable piston_dz equal $(v_piston_dz:%.17g)+${piston_speed}*(step-$(step))*dt" in both
+    assert 'print "tubedem: piston reversed from step ${final_step}"' in both

@@ -62,3 +62,27 @@ def test_lammps_binary_frames_give_the_same_analysis_bit_for_bit(lammps_run, sma
     binary = json.loads((b / "summary.json").read_text())
     for key in ("friction_length_fit_m", "K", "mu_mobilised"):
         assert binary[key] == a[key], key
+
+
+def test_a_held_lammps_piston_stands_still_and_the_wall_stops_sliding(lammps_run, small_scene_file, tmp_path):
+    """piston.hold_frames on LAMMPS: the displacement is frozen where the target stopped the piston, the hold
+    starts where LAMMPS' moving run stopped, and, held against that run, K barely moves and the wall shear
+    relaxes, within the LIGGGHTS seeds' 99% interval of the same bed (bench/seeds.json 'held_against_moving')."""
+    import numpy as np
+
+    import tubedem
+    from helpers.seedbounds import stats
+
+    text = small_scene_file.read_text().replace("target_stress_pa = 1.0e6", "target_stress_pa = 1.0e6\nhold_frames = 5")
+    run = tubedem.open_run(run_scene(text.replace("fit_frames = 2", "fit_frames = 5") + '\n[numerics]\nengine = "lammps"\n',
+                                     tmp_path, "small_held_lammps"))
+    moving = json.loads((lammps_run / "summary.json").read_text())
+    s = run.summary
+    held = run.profiles.step > s["piston_held_from_step"]
+    assert held.sum() == 5 and np.ptp(run.piston_z_m[held]) == 0.0
+    assert s["piston_held_from_step"] == int(tubedem.open_run(lammps_run).profiles.step.max())
+    lo, hi = bounds("held_against_moving", "K_ratio_minus_1")
+    assert lo < s["K"] / moving["K"] - 1 < hi
+    assert stats("held_against_moving", "mu_mobilised_change_over_mu_w")["max"] < 0
+    lo, hi = bounds("held_against_moving", "mu_mobilised_change_over_mu_w")
+    assert lo < (s["mu_mobilised"] - moving["mu_mobilised"]) / s["mu_w"] < min(hi, 0.0)

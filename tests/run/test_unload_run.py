@@ -17,13 +17,20 @@ from helpers.seedbounds import bounds
 
 pytestmark = pytest.mark.liggghts
 
+ENGINES = [pytest.param("liggghts", id="liggghts"),
+           pytest.param("lammps", id="lammps", marks=[pytest.mark.lammps])]
 
 
-def test_an_unloaded_bed_gives_back_its_elastic_energy(tmp_path):
+@pytest.mark.parametrize("engine", ENGINES)
+def test_an_unloaded_bed_gives_back_its_elastic_energy(tmp_path, engine):
+    """On either engine's piston stage (LAMMPS freezes and turns back its piston's displacement; the bounds are
+    the LIGGGHTS seeds', the same bed's physics)."""
     import tubedem
     from tubedem.study.law import measure_law
 
-    run = tubedem.open_run(run_scene(UNLOAD_SCENE, tmp_path, "unload"))
+    text = UNLOAD_SCENE + ('\n[numerics]\nengine = "lammps"\n' if engine == "lammps" else "")
+    run = tubedem.open_run(run_scene(text, tmp_path, "unload"))
+    assert run.summary["piston_engine"] == engine
     s = run.summary
     assert s["stability"]["stable"], s["stability"]["violations"]      # no grain beyond the face on the way out
     rev = s["piston_reversed_from_step"]

@@ -93,10 +93,6 @@ def check_scene(scene: Scene) -> None:
         keys = "; ".join(f"{k} ({on[k]})" for k in other)
         raise SceneError(f"scene key numerics.engine = 'lammps': the LAMMPS stage does not render {keys}; "
                          f"allowed: engine = 'liggghts', or a scene without them")
-    for key in ("piston.hold_frames", "piston.unload"):
-        if scene[key]:
-            raise SceneError(f"scene key {key}: the LAMMPS stage moves its piston at one speed to its target; "
-                             f"allowed: {key} off, or numerics.engine = 'liggghts'")
     if scene.preload.stress_pa > 0:
         raise SceneError("scene key preload.stress_pa: the preloaded bed is handed to the piston stage in a LIGGGHTS "
                          "restart file (its contacts' tangential springs with it); allowed: 0, or numerics.engine = 'liggghts'")
@@ -213,8 +209,38 @@ def render_piston(scene: Scene, values: dict) -> str:
                 f"dump_modify {name} sort id format float %.17g {rename}".rstrip())
 
     body += [*dump("frames", "${dump_every}"), ""]
-    if "target_force" in values:
-        body += target_stop(list(dump("last", "1")))
+    hold = HOLD_LINES if "hold_steps" in values else []
+    if hold and "unload_force" not in values:
+        # held frames fall on the frame interval: the stop itself needs no frame of its own
+        body += ["include inputs/inc.target", *hold]
+    elif "target_force" in values:
+        body += target_stop(list(dump("last", "1")), [*hold, *(UNLOAD_LINES if "unload_force" in values else [])])
     else:
         body.append("run ${steps}")
     return "\n".join(head + body) + "\n"
+
+
+# The held and the unloaded piston (inputs/inc.hold, inc.unload) for a piston that LAMMPS moves by its
+# displacement: the displacement is frozen, or turned back from where it is, by redefining the equal-style
+# variables the region and the budget read (LAMMPS keeps a redefined variable's place, so the runs go on
+# without a setup); $(...:%.17g) takes the displacement at that step to full precision.
+HOLD_LINES = [
+    "# the piston held where the target stopped it (as inputs/inc.hold)",
+    "variable piston_dz equal $(v_piston_dz:%.17g)",
+    "variable piston_vz equal 0.0",
+    'print "tubedem: piston held from step ${final_step} for ${hold_steps} steps"',
+    "run ${hold_steps} pre no post no"]
+UNLOAD_LINES = [
+    "# the piston backing out at its loading speed until its block-averaged force falls below unload_force",
+    "# (as inputs/inc.unload)",
+    "variable piston_dz equal $(v_piston_dz:%.17g)+${piston_speed}*(step-$(step))*dt",
+    "variable piston_vz equal ${piston_speed}",
+    'print "tubedem: piston reversed from step ${final_step}"',
+    "label unload_run",
+    "variable uchunk loop ${unload_checks}",
+    "  run ${thermo_every} pre no post no",
+    '  if "${F_avg} < ${unload_force}" then "jump SELF unload_done"',
+    "  next uchunk",
+    "  jump SELF unload_run",
+    "label unload_done",
+    'print "tubedem: piston unloaded at step ${final_step} with piston force ${F_avg} N (block average)"']
