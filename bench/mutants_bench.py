@@ -116,6 +116,23 @@ MUTANTS = (
     Mutant("sound_speed", "study/law.py", "c = np.sqrt(np.gradient(sig_mean, phi_mean) / rho)",
            "c = np.sqrt(np.gradient(sig_mean, phi_mean) / (2.0 * rho))", "the law's sound speed sqrt(dsigma/dphi / rho_s)",
            ("tests/study/test_law.py",)),
+    Mutant("quasi_static_compaction", "study/quasi_static.py",
+           "c = np.maximum(dphi, 0.0) / (self.phi_pre + np.maximum(dphi, 0.0))",
+           "c = np.maximum(dphi, 0.0) / self.phi_pre", "the quasi-static compaction 1 - phi_pre/phi as (phi - phi_pre)/phi_pre",
+           ("tests/study/test_quasi_static.py",)),
+    Mutant("quasi_static_added_form", "study/quasi_static.py",
+           "g = _cumtrapz(self.compaction(pre + a), np.log(a)) + float(self.compaction(pre + a[0]))",
+           "g = _cumtrapz(self.compaction(pre + a), a) + float(self.compaction(pre + a[0]))",
+           "the added form's G = int c/s ds integrated as int c ds", ("tests/study/test_quasi_static.py",)),
+    Mutant("preload_friction", "theory/continuum.py", "res = res + 2.0 * acf * self.pre * th",
+           "res = res + acf * self.pre * th", "the wall's hold on the preload halved in the continuum",
+           ("tests/theory/test_continuum.py::test_preload_friction_reaches_the_quasi_static_total_form",)),
+    Mutant("pulse_flight", "study/sound.py", "above = np.nonzero(d_end >= 0.5 * plateau)[0]",
+           "above = np.nonzero(d_end >= 0.9 * plateau)[0]", "the pulse's arrival read at 90% of the end plate's rise",
+           ("tests/study/test_sound.py",)),
+    Mutant("lammps_binary_names", "io/dumps.py", "own = text(\"the column names\").split()",
+           "own = text(\"the column names\").split()[::-1]", "today's LAMMPS binary frame's column names read in reverse",
+           ("tests/io/test_binary_dumps.py",)),
 )
 CONTROLS = {"control_comment"}      # planted on purpose where no test can see it: must NOT be caught
 

@@ -13,10 +13,11 @@ A0, BASE_PA, STEP_PA = 320.0, 9.6e4, RHO_S * PHI0 * 320.0 * 0.024
 
 
 def fake_run(tmp_path, a0=A0, n=6000, rise_s=2e-5):
-    """A log.piston whose end plate's force rises by twice the step at L/a0 (over rise_s), the piston's by the step."""
+    """A log.piston whose end plate's force rises by twice the step, half of it at L/a0 (over about rise_s), the
+    piston's by the step."""
     t = np.arange(n + 1) * DT
     arrive = L / a0
-    end = BASE_PA + 2 * STEP_PA * np.clip((t - arrive) / rise_s + 0.5, 0.0, 1.0)
+    end = BASE_PA + 2 * STEP_PA * 0.5 * (1.0 + np.tanh((t - arrive) / rise_s))     # a dispersed front: half at arrive
     pist = np.where(t > 0, BASE_PA + STEP_PA, 0.0)     # the engine reports no piston force at step 0
     rows = "\n".join(f"{k} 8000 {p * AREA:.12g} {e * AREA:.12g}" for k, (p, e) in enumerate(zip(pist, end)) if k % 10 == 0)
     (tmp_path / "logs").mkdir(exist_ok=True)
