@@ -108,7 +108,15 @@ def readme_claims():
     ]
 
 
-@pytest.mark.parametrize("claim", readme_claims())
+def engine_scenes_claims():
+    """Which scenes run on which engine (bench/engine_scenes.json), as the README quotes it."""
+    rows = bench("engine_scenes.json")["scenes"]
+    n = len(rows)
+    return [f"{sum(r['piston_on_lammps'] for r in rows)} of the {n} example and bench scenes run their piston stage on "
+            f"LAMMPS, and {sum(r['end_to_end_without_liggghts'] for r in rows)} run end to end without LIGGGHTS"]
+
+
+@pytest.mark.parametrize("claim", readme_claims() + engine_scenes_claims())
 def test_the_readme_quotes_its_bench(claim):
     claim = " ".join(claim.replace("+-", "-").split())
     assert claim in README_FLAT, f"README does not say, as its bench does: {claim!r}"
