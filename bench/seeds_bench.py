@@ -22,13 +22,11 @@ sys.path.insert(0, str(ROOT / "python"))
 sys.path.insert(0, str(ROOT / "tests"))
 
 from helpers import SMALL_SCENE  # noqa: E402
-from helpers.scenes import JANSSEN_SCENE, SHOCK_SCENE, UNLOAD_SCENE, regime_scene  # noqa: E402
+from helpers.scenes import HEATING_SCENE, JANSSEN_SCENE, SHOCK_SCENE, UNLOAD_SCENE, regime_scene  # noqa: E402
 from tubedem.study.sweep import Sweep, plan  # noqa: E402
 from harness import provenance, provenance_line, reanalyse_runs  # noqa: E402
 from tubedem.io.atomic import write_json_atomic  # noqa: E402
 
-HEATING_SCENE = SMALL_SCENE.replace("fit_frames = 2", "fit_frames = 2\nwall_heating = true").replace(
-    'name = "small"', 'name = "small_heating"')
 SCENES = {
     "demo": (ROOT / "inputs" / "scenes" / "default.toml").read_text(),     # the README's demo digest
     "moving": SMALL_SCENE,

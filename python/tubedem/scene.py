@@ -101,6 +101,7 @@ SCHEMA: tuple[Key, ...] = (
     Key("preload", "stress_pa", float, 0.0, "Before the piston stage, press the bed with a frictionless piston between frictionless walls (the grains keep their friction) to this axial stress under a force servo, hold it there for preload.settle_s, and start the piston stage from the pressed bed, handed on in a restart file: Hill & Kapila's bed with a sound speed ahead (a bed at zero load has none). phi0 and the bed length of the run are then the pressed bed's (0: no preload; LIGGGHTS piston stage only).", "Pa", lo=0, hi=1e10),
     Key("preload", "speed_m_s", float, 0.5, "Largest piston speed of the preload (the servo slows it near the preload).", "m/s", lo=0, lo_open=True, hi=100),
     Key("preload", "settle_s", float, 5e-4, "Time the servo holds the pressed bed at the preload before the piston stage (it settles).", "s", lo=0, hi=10),
+    Key("preload", "settle_damping_s", float, 0.0, "While the servo holds the preload, a viscous drag of this time constant on every grain (fix viscous, gamma = m/tau for a grain of bed.particle_diameter_m) damps the standing wave the press leaves in the bed; it is removed before the piston stage (0: none, and the bed rings into the piston stage).", "s", lo=0, hi=10),
 
     Key("piston", "speed_m_s", float, REQUIRED, "Constant piston speed (into the bed, along -z).", "m/s", lo=0, lo_open=True, hi=1e4),
     Key("piston", "stroke_m", float, REQUIRED, "Piston travel during the piston stage (the most, with a target stress).", "m", lo=0, lo_open=True, hi=1e3),

@@ -86,3 +86,20 @@ def test_a_held_lammps_piston_stands_still_and_the_wall_stops_sliding(lammps_run
     assert stats("held_against_moving", "mu_mobilised_change_over_mu_w")["max"] < 0
     lo, hi = bounds("held_against_moving", "mu_mobilised_change_over_mu_w")
     assert lo < (s["mu_mobilised"] - moving["mu_mobilised"]) / s["mu_w"] < min(hi, 0.0)
+
+
+def test_lammps_heats_the_wall_as_liggghts_does(small_scene_file, tmp_path):
+    """output.wall_heating on both engines, the same bed: LAMMPS' frictional power at the wall (inputs/inc.heating
+    on fix tube's contacts), the largest flux and the wall's temperature rise over LIGGGHTS', each within the 99%
+    interval of six other seeds' pairs (bench/seeds.json 'heating_lammps_against_liggghts')."""
+    from helpers.scenes import HEATING_SCENE
+
+    for side in ("liggghts", "lammps"):
+        (tmp_path / side).mkdir()
+    a = json.loads((run_scene(HEATING_SCENE, tmp_path / "liggghts", "heating") / "summary.json").read_text())
+    b_dir = run_scene(HEATING_SCENE + '\n[numerics]\nengine = "lammps"\n', tmp_path / "lammps", "heating_lammps")
+    b = json.loads((b_dir / "summary.json").read_text())
+    assert b["piston_engine"] == "lammps" and b["wall_frictional_power_final_w"] > 0
+    for key in ("wall_frictional_power_final_w", "wall_heat_flux_max_w_m2", "wall_temperature_rise_max_k"):
+        lo, hi = bounds("heating_lammps_against_liggghts", f"{key}_rel_diff")
+        assert lo < b[key] / a[key] - 1.0 < hi, key

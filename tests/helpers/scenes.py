@@ -159,3 +159,14 @@ def regime_scene(u: float, law: bool = False) -> str:
         return BED.format(mu_w=0.0, u=0.5, stroke=0.003, target=1.5e7, walls="false", heat="false")
     # a stroke of 1.5 crossings of the bed at 400 m/s: the frames fall while the front is in it
     return BED.format(mu_w=0.3, u=u, stroke=u * 1.5 * 0.03 / 400.0, target=3e7, walls="true", heat="true")
+
+
+def _heating_scene() -> str:
+    from helpers import SMALL_SCENE
+
+    return SMALL_SCENE.replace("fit_frames = 2", "fit_frames = 2\nwall_heating = true").replace(
+        'name = "small"', 'name = "small_heating"')
+
+
+# the small scene with the wall's frictional heating on (tests/engines/test_lammps_run.py: both engines)
+HEATING_SCENE = _heating_scene()

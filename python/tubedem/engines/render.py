@@ -61,6 +61,7 @@ VAR_DOCS = {
     "max_chunks": "chunks of steps before giving up",
     "max_checks": "target-force checks, one per thermo_every steps, before giving up",
     "hold_steps": "steps the piston is held still once the target force is reached",
+    "settle_gamma": "N s/m, the viscous drag on every grain while the preload is held (m/tau, preload.settle_damping_s)",
     "preload_force": "N, the piston force the preload's servo holds",
     "servo_window": "steps over which the preload's servo averages the piston force",
     "unload_force": "N, the unloading ends once the piston force falls below it",
@@ -273,7 +274,11 @@ def _ending(scene: Scene, stage: str, on: dict, values: dict) -> list[str]:
         return ["fix servoavg all ave/time 1 1 1 v_F_pist ave window ${servo_window}",
                 "fix pistontravel all ave/time 1 1 1 v_piston_vz ave running",
                 "variable piston_travel equal -f_pistontravel*step*dt",
-                "include inputs/inc.target", "include inputs/inc.servo_hold",
+                "include inputs/inc.target",
+                # the drag that damps the press's standing wave while the servo holds (preload.settle_damping_s)
+                *(["fix settledrag all viscous ${settle_gamma}"] if "settle_gamma" in values else []),
+                "include inputs/inc.servo_hold",
+                *(["unfix settledrag"] if "settle_gamma" in values else []),
                 'print "tubedem: preload held, piston force ${F_avg} N (block average), piston travel ${piston_travel} m"',
                 "write_dump all custom ${out_dir}/preloaded.dump id type x y z vx vy vz radius modify sort id "
                 'format "%d %d %.17g %.17g %.17g %.17g %.17g %.17g %.17g"',

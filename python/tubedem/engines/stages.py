@@ -141,6 +141,9 @@ def preload_values(scene: Scene, radius_min_m: float, radius_max_m: float, lid_z
               "preload_force": s.preload.stress_pa * s.section.area_m2,
               "target_force": PRELOAD_REACHED * s.preload.stress_pa * s.section.area_m2,
               "servo_window": max(1, thermo // 10), "max_checks": max(1, stroke_steps // thermo), "hold_steps": hold}
+    if s.preload.settle_damping_s > 0:
+        d = s.bed.particle_diameter_m
+        values["settle_gamma"] = s.material.density_kg_m3 * math.pi * d**3 / 6.0 / s.preload.settle_damping_s
     return values, stroke_steps + hold
 
 
