@@ -22,6 +22,7 @@ Usage: .venv/bin/python bench/regime_bench.py [--seeds 5] [--jobs 1] [--speeds 0
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import sys
 import time
@@ -158,7 +159,14 @@ def main() -> int:
            # the numbers on the stress before the contact stress (stress/atom at its default keywords)
            "before_contact_stress": kept_once(ROOT / "bench" / "regime.json", "before_contact_stress",
                                               lambda old: {"runs": old["runs"], "preloaded": old["preloaded"]})}
-    if not args.no_zero_load:
+    if args.no_zero_load:
+        # the bed at zero load not run again: its section as the previous file had it, marked so
+        old = kept_once(ROOT / "bench" / "regime.json", "zero_load", lambda o: None)
+        if old:
+            out["zero_load"] = {**old, "kept_from_an_earlier_run": True}
+            out["zero_load_left_out"] = (json.loads((ROOT / "bench" / "regime.json").read_text())
+                                         .get("zero_load_left_out", []))
+    else:
         zruns, zleft, wall["zero_load"] = sweep(ZERO_SCENE, ZERO_SPEEDS, args.seeds, res / "regime", args.jobs)
         zlaw = res / "regime" / "compaction_law.json"
         zl = [tubedem.open_run(p) for p in sorted((ZERO_LAW / "runs").glob("*")) if (p / "summary.json").is_file()]
@@ -481,10 +489,12 @@ def report(out, seeds):
     lines += ["", "The time to melt holds the last frame's largest flux from the start (an extrapolation: "
               "the stroke ends long before).", ""]
     if "zero_load" in out:
+        kept = (" Not run again this time: these numbers are an earlier run's, on LIGGGHTS' stress/atom at its "
+                "default keywords (the mean flow's rho u^2 counted)." if out["zero_load"].get("kept_from_an_earlier_run") else "")
         lines += ["## The bed at zero load: a sonic vacuum", "",
-                  "bench/scenes/regime.toml, the same bed unpressed. Mach numbers at two reference pressures:", "",
+                  "bench/scenes/regime.toml, the same bed unpressed. Mach numbers at two reference pressures:" + kept, "",
                   "| reference | u_p (m/s) | M_p | M_lead DEM | M_lead continuum |", "|---|---|---|---|---|"]
-        for ref, z in out["zero_load"].items():
+        for ref, z in ((k, v) for k, v in out["zero_load"].items() if k != "kept_from_an_earlier_run"):
             for r in z["summary"]["speeds"]:
                 lines.append(f"| {float(ref) / 1e6:g} MPa | {r['piston_speed_m_s']:g} | {r['mach_piston']:.4f} | "
                              f"{_pm(r['mach_lead_dem'], r['mach_lead_dem_sd'])} | "

@@ -61,7 +61,7 @@ VAR_DOCS = {
     "max_chunks": "chunks of steps before giving up",
     "max_checks": "target-force checks, one per thermo_every steps, before giving up",
     "hold_steps": "steps the piston is held still once the target force is reached",
-    "settle_gamma": "N s/m, the viscous drag on every grain while the preload is held (m/tau, preload.settle_damping_s)",
+    "settle_gamma": "N s/m, the viscous drag on every grain through the preload stage (m/tau, preload.settle_damping_s)",
     "preload_force": "N, the piston force the preload's servo holds",
     "servo_window": "steps over which the preload's servo averages the piston force",
     "unload_force": "N, the unloading ends once the piston force falls below it",
@@ -271,12 +271,13 @@ def _ending(scene: Scene, stage: str, on: dict, values: dict) -> list[str]:
         # inc.target presses to 95% of the preload (block-averaged force), inc.servo_hold holds the force there
         # the restart file hands the pressed bed on with its contacts' tangential springs (a data file loses them)
         # the servo moves the piston at a varying speed: its travel is the running mean velocity x time
-        return ["fix servoavg all ave/time 1 1 1 v_F_pist ave window ${servo_window}",
+        # the drag that damps the press's standing wave (preload.settle_damping_s), set before the first run: a
+        # fix added before a run without a setup (pre no, as the hold's) would not act
+        return [*(["fix settledrag all viscous ${settle_gamma}"] if "settle_gamma" in values else []),
+                "fix servoavg all ave/time 1 1 1 v_F_pist ave window ${servo_window}",
                 "fix pistontravel all ave/time 1 1 1 v_piston_vz ave running",
                 "variable piston_travel equal -f_pistontravel*step*dt",
                 "include inputs/inc.target",
-                # the drag that damps the press's standing wave while the servo holds (preload.settle_damping_s)
-                *(["fix settledrag all viscous ${settle_gamma}"] if "settle_gamma" in values else []),
                 "include inputs/inc.servo_hold",
                 *(["unfix settledrag"] if "settle_gamma" in values else []),
                 'print "tubedem: preload held, piston force ${F_avg} N (block average), piston travel ${piston_travel} m"',
