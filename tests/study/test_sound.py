@@ -53,3 +53,25 @@ def test_the_law_sound_speed_is_its_slope():
     assert r["sound_speed_m_s"] == pytest.approx(math.sqrt((PHI0 / s) / (RHO_S * PHI0)), rel=1e-9)
     with pytest.raises(UserInputError, match="axial_stress_pa"):
         law_sound_speed({"pressure_pa": [1.0]}, 1e5)
+
+
+def test_the_resting_state_reads_the_drift_and_the_ringing(tmp_path):
+    """A bed handed on ringing: the end plate's stress rings about a falling line; resting_state reads both."""
+    from tubedem.study.sound import resting_state
+
+    n, period, ring, drop = 3000, 1e-4, 0.2, 0.3
+    t = np.arange(n + 1) * DT
+    end = BASE_PA * (1.0 - drop * t / t[-1] + ring * np.sin(2 * np.pi * t / period))
+    rows = "\n".join(f"{k} 8000 {BASE_PA * AREA:.12g} {e * AREA:.12g}" for k, e in enumerate(end) if k % 5 == 0)
+    (tmp_path / "logs").mkdir()
+    (tmp_path / "logs" / "log.piston").write_text(
+        "LIGGGHTS (Version LIGGGHTS-PUBLIC 3.8.0)\n    Step    Atoms         F_pist          F_end \n" + rows +
+        f"\nLoop time of 1.0 on 1 procs for {n} steps with 8000 atoms\n")
+    run = types.SimpleNamespace(path=tmp_path, summary={"preload_stress_pa": BASE_PA}, dt_s=DT,
+                                section=types.SimpleNamespace(area_m2=AREA))
+    r = resting_state(run, t[-1])
+    assert r["end_mean_over_preload"] == pytest.approx(-drop / 2 + ring * np.mean(np.sin(2 * np.pi * t / period)), abs=0.01)
+    assert r["end_high_over_preload"] == pytest.approx(ring - drop / 12, abs=0.01)     # the first crest, at t = T/4
+    assert -drop - ring < r["end_low_over_preload"] < -drop
+    r = resting_state(run, period / 8)
+    assert r["end_high_over_preload"] == pytest.approx(ring * np.sin(np.pi / 4), abs=0.02)

@@ -18,7 +18,7 @@ import numpy as np
 
 from tubedem.errors import UserInputError
 
-__all__ = ["pulse_sound_speed", "law_sound_speed", "PLATEAU_SHARE"]
+__all__ = ["pulse_sound_speed", "law_sound_speed", "resting_state", "PLATEAU_SHARE"]
 
 PLATEAU_SHARE = 0.25        # the end plate's plateau: the last quarter of the run, after the step has arrived
 BASELINE_SHARE = 0.2        # the first fifth of the run: before the step can reach the end plate
@@ -97,3 +97,29 @@ def law_sound_speed(law_json: dict, preload_pa: float, rows: int = 4) -> dict:
     modulus = phi_pre / slope if slope > 0 else math.inf
     return {"modulus_pa": modulus, "sound_speed_m_s": math.sqrt(modulus / (rho_s * phi_pre)),
             "rows": int(sig[pick].size), "stress_range_pa": [float(sig[pick][0]), float(sig[pick][-1])]}
+
+
+def resting_state(run, window_s: float) -> dict:
+    """How far the pressed bed is from rest when the piston stage starts: the end plate's axial stress over the
+    first ``window_s`` of the stage (before any wave from the piston reaches it) against the preload, as its
+    mean, lowest and highest over the preload minus 1 (all 0 for a bed at rest). A window holds less than one
+    period of the bed's ringing, so it is not split into a drift and a ringing."""
+    from tubedem.analysis.stability import thermo_rows
+    from tubedem.io.logs import read_log
+
+    path = run.path / "logs" / "log.piston"
+    try:
+        log = read_log(path)
+    except OSError as exc:
+        raise UserInputError(f"{path}: cannot be read ({exc.strerror})") from None
+    steps, f_end = thermo_rows(log, "F_end")
+    t = steps.astype(float) * run.dt_s
+    sig = f_end / run.section.area_m2
+    pre = float(run.summary.get("preload_stress_pa") or math.nan)
+    w = t <= window_s
+    if w.sum() < 5:
+        raise UserInputError(f"{run.path}: fewer than 5 thermo lines in the first {window_s:.3g} s; allowed: more "
+                             f"output.frames")
+    return {"window_s": window_s, "preload_pa": pre, "end_mean_over_preload": float(np.mean(sig[w])) / pre - 1.0,
+            "end_low_over_preload": float(np.min(sig[w])) / pre - 1.0,
+            "end_high_over_preload": float(np.max(sig[w])) / pre - 1.0}
