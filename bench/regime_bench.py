@@ -75,6 +75,14 @@ def sweep(scene, speeds, seeds, out, jobs, strokes=False):
     return runs, left, time.perf_counter() - t0
 
 
+PRELOAD_TOLERANCE = 0.1     # the servo's final block-averaged stress within this of preload.stress_pa
+
+
+def preload_reached(run) -> float:
+    """The pressed bed's axial stress at the end of the preload's hold over the scene's preload.stress_pa."""
+    return float(run.summary["preload_stress_pa"]) / float(run.scene.preload.stress_pa)
+
+
 def regime_of(runs, law_path, preload_pa=None, left=None, preload_friction=False):
     """Every run against its calibrated continuum (tubedem.study.regime.regime_of_runs, as `tubedem regime`);
     a run the rules cannot measure goes to ``left``."""
@@ -131,10 +139,18 @@ def main() -> int:
         raise SystemExit(f"regime_bench: {ZERO_LAW / 'runs'} is missing (bench/hugoniot_bench.py makes it); allowed: "
                          f"run that first, or --no-zero-load")
     runs, left, wall["regime"] = sweep(SCENE, speeds, args.seeds, res / "regime_preloaded", args.jobs, strokes=True)
+    # a bed the servo did not press to its preload is not the bed the theory starts from (a uniformly
+    # pressed bed at rest): left out, by this rule on the preload stage alone, and listed
+    unpressed = [r for r in runs if abs(preload_reached(r) - 1.0) > PRELOAD_TOLERANCE]
+    left += [{"label": r.path.name, "status": "not pressed", "error": f"the servo ended at {preload_reached(r):.2f} of "
+              f"preload.stress_pa (allowed within {PRELOAD_TOLERANCE:.0%})"} for r in unpressed]
+    all_runs, runs = runs, [r for r in runs if r not in unpressed]
+    rr_all, _ = regime_of(all_runs, law_path)
     rr, hist = regime_of(runs, law_path, left=left)
     if len({r.piston_speed_m_s for r in rr}) < 3:
         raise SystemExit(f"regime_bench: fewer than 3 piston speeds measured ({left})")
     summary = summarise(rr)
+    summary_all = summarise(rr_all)
     qs, qs_left = quasi_static_of_runs(runs, law_path, hist)
     # the continuum whose wall holds the preload's share too where the bed slides (a Coulomb wall)
     rr_f, hist_f = regime_of(runs, law_path, preload_friction=True)
@@ -154,6 +170,9 @@ def main() -> int:
            "preload_phi0": [float(np.mean([r.summary["phi0"] for r in runs])), float(np.std([r.summary["phi0"] for r in runs], ddof=1))],
            "law_runs": len(law_runs), "sweep_wall_s": wall, "floor_of_preload": FLOOR_OF_PRELOAD,
            "quasi_static": quasi_static_rows(qs), "quasi_static_left_out": qs_left,
+           "with_unpressed_beds": {"critical_dem": summary_all["critical_dem"], "critical_continuum": summary_all["critical_continuum"],
+                                   "runs": len(rr_all)},
+           "preload_reached": {r.path.name: preload_reached(r) for r in all_runs},
            "preload_friction": {"summary": summarise(rr_f), "runs": [r.as_dict() for r in rr_f]},
            "provenance": provenance(__file__, sys.argv[1:]),
            # the numbers on the stress before the contact stress (stress/atom at its default keywords)
@@ -512,6 +531,16 @@ def report(out, seeds):
                      f"{mean['piston']:.1f} | {mean['analysis']:.1f} |")
     lines.append("")
     w = out["sweep_wall_s"]
+    w_all = out.get("with_unpressed_beds")
+    if w_all:
+        bad = {k: v for k, v in out["preload_reached"].items() if abs(v - 1.0) > PRELOAD_TOLERANCE}
+        lines += ["## Beds the servo did not press to the preload", "",
+                  f"A run whose preload stage ended more than {PRELOAD_TOLERANCE:.0%} off preload.stress_pa (the servo's "
+                  "block-averaged stress at the end of its hold) does not start from the uniformly pressed bed the theory "
+                  "assumes, and is left out of every table above: "
+                  + (", ".join(f"{k} ({v:.2f})" for k, v in sorted(bad.items())) if bad else "none") + ". "
+                  f"With them ({w_all['runs']} runs), the same rule gives M_crit {w_all['critical_dem']['mach_crit']:.4g} "
+                  f"(DEM) and {w_all['critical_continuum']['mach_crit']:.4g} (continuum).", ""]
     lines += ["Sweep wall time (s, runs this bench started; 0 when reused): " +
               ", ".join(f"{k} {v:.0f}" for k, v in w.items()), ""]
     lines += before_section(out)
