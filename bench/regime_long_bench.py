@@ -11,7 +11,7 @@ calibrated on it (tubedem.study.regime, as `tubedem regime`), with the wall hold
 only and with it holding the preload's share too, and beside the theory's asymptote on the bed's own
 law. Writes bench/REGIME_LONG.md and bench/regime_long.json.
 
-Usage: .venv/bin/python bench/regime_long_bench.py [--seeds 3] [--jobs 1] [--speeds 1,2,4,8,16,24]
+Usage: .venv/bin/python bench/regime_long_bench.py [--seeds 2] [--jobs 1] [--speeds 1,2,4,8,16]
 """
 from __future__ import annotations
 
@@ -35,9 +35,9 @@ from tubedem.study.sweep import Sweep, plan  # noqa: E402
 
 SCENE = ROOT / "bench" / "scenes" / "regime_long.toml"
 LAW_SCENE = ROOT / "bench" / "scenes" / "law_long.toml"
-SPEEDS = (1.0, 2.0, 4.0, 8.0, 16.0, 24.0)
+SPEEDS = (1.0, 2.0, 4.0, 8.0, 16.0)
 STROKE_TIME_S = 2e-4
-LAW_SEEDS = 3
+LAW_SEEDS = 2
 CELLS = 1500
 
 
@@ -66,7 +66,7 @@ def asymptote_pa(run, law_path: Path) -> float:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seeds", type=int, default=3)
+    ap.add_argument("--seeds", type=int, default=2)
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--speeds", default=",".join(f"{u:g}" for u in SPEEDS))
     ap.add_argument("--out", default=str(ROOT / "results" / "regime_long"))
