@@ -195,3 +195,15 @@ def read_log(path_or_text: str | os.PathLike) -> Log:
         n_procs=stream.n_procs, n_steps=stream.n_steps, n_atoms_per_run=stream.n_atoms,
         version=stream.version,
     )
+
+
+def read_stage_log(run_dir: str | os.PathLike, stage: str = "piston") -> Log:
+    """A run directory's ``logs/log.<stage>``, parsed; a log that cannot be read is a one-line
+    :class:`~tubedem.errors.UserInputError` naming it."""
+    from tubedem.errors import UserInputError
+
+    path = Path(run_dir) / "logs" / f"log.{stage}"
+    try:
+        return read_log(path)
+    except OSError as exc:
+        raise UserInputError(f"{path}: cannot be read ({exc.strerror or exc})") from None

@@ -154,15 +154,11 @@ def quasi_static_of_run(run, law_json: dict, friction_length_m: float, time_scal
     rms of the difference over the travel; and the histories behind them."""
     from tubedem.analysis.stability import thermo_rows
     from tubedem.geometry import PistonMotion
-    from tubedem.io.logs import read_log
+    from tubedem.io.logs import read_stage_log
 
     s = run.summary
     law = law_of_run(s, law_json, friction_length_m)
-    log_path = run.path / "logs" / "log.piston"
-    try:
-        log = read_log(log_path)
-    except OSError as exc:
-        raise UserInputError(f"{log_path}: cannot be read ({exc.strerror})") from None
+    log = read_stage_log(run.path)
     steps, f_pist = thermo_rows(log, "F_pist")
     motion = PistonMotion.of_run(s)
     stop = motion.stroke_end_step

@@ -31,14 +31,10 @@ def pulse_sound_speed(run) -> dict:
     from the step's size at the piston (a0 = Delta Sigma/(rho0 u)). Also the end plate's plateau over
     the piston's step (2 for a rigid wall) and the step over the preload."""
     from tubedem.analysis.stability import thermo_rows
-    from tubedem.io.logs import read_log
+    from tubedem.io.logs import read_stage_log
 
     s = run.summary
-    path = run.path / "logs" / "log.piston"
-    try:
-        log = read_log(path)
-    except OSError as exc:
-        raise UserInputError(f"{path}: cannot be read ({exc.strerror})") from None
+    log = read_stage_log(run.path)
     steps, f_end = thermo_rows(log, "F_end")
     _, f_pist = thermo_rows(log, "F_pist")
     t = steps.astype(float) * run.dt_s
@@ -105,13 +101,9 @@ def resting_state(run, window_s: float) -> dict:
     mean, lowest and highest over the preload minus 1 (all 0 for a bed at rest). A window holds less than one
     period of the bed's ringing, so it is not split into a drift and a ringing."""
     from tubedem.analysis.stability import thermo_rows
-    from tubedem.io.logs import read_log
+    from tubedem.io.logs import read_stage_log
 
-    path = run.path / "logs" / "log.piston"
-    try:
-        log = read_log(path)
-    except OSError as exc:
-        raise UserInputError(f"{path}: cannot be read ({exc.strerror})") from None
+    log = read_stage_log(run.path)
     steps, f_end = thermo_rows(log, "F_end")
     t = steps.astype(float) * run.dt_s
     sig = f_end / run.section.area_m2
