@@ -127,3 +127,62 @@ def test_a_sheared_contact_gives_the_mindlin_spring(engine, tmp_path):
         fx = fn * x / dist - ft * dz / dist
         assert f[0] == pytest.approx(fx, rel=1e-3), (engine, sliding)
 
+
+
+MU_R = 0.2
+
+
+def rolling_pair(engine: str, overlap_m: float, spin_rad_s: float, steps: int) -> str:
+    """Two spheres pressed ``overlap_m`` together along z, rolling on each other without slip: the upper one
+    spun about x at ``spin_rad_s`` and the lower one at minus that (fix move rotate about their own centres), no
+    damping, rolling friction mu_r; prints the x torque and the z force on the lower one after ``steps`` of 1 ns."""
+    from tubedem.engines.lammps import ROLLING_OVERLAP
+
+    text = two_spheres(engine, -overlap_m / 2, 0.0, 0)
+    text = text.replace(f"coefficientRestitution peratomtypepair 1 {E_REST!r}", "coefficientRestitution peratomtypepair 1 1.0")
+    text = text.replace(f"hertz/material {E_PA!r} {E_REST!r}", f"hertz/material {E_PA!r} 1.0")
+    if engine == "liggghts":
+        text = text.replace("pair_style gran model hertz tangential history",
+                            "pair_style gran model hertz tangential history rolling_friction cdt")
+        text = text.replace(f"fix m4 all property/global coefficientFriction peratomtypepair 1 {MU!r}",
+                            f"fix m4 all property/global coefficientFriction peratomtypepair 1 {MU!r}\n"
+                            f"fix m5 all property/global coefficientRollingFriction peratomtypepair 1 {MU_R!r}")
+    else:
+        g_star = E_PA / (2 * (1 + NU)) / (2 * (2 - NU))
+        k_roll = 8 * g_star * math.sqrt(0.5 * (D_M / 2) * ROLLING_OVERLAP * (D_M / 2))
+        text = text.replace(f"tangential mindlin NULL 1.0 {MU!r}", f"tangential mindlin NULL 1.0 {MU!r} rolling sds {k_roll!r} 0.0 {MU_R!r}")
+    head = text.split("fix integr all nve/sphere")[0]
+    z = D_M / 2 - overlap_m / 2
+    period = 2 * math.pi / spin_rad_s
+    return head + "\n".join([
+        "group top id 2", "group low id 1",
+        f"fix spin_top top move rotate 0.0 0.0 {z!r} 1.0 0.0 0.0 {period!r}",
+        f"fix spin_low low move rotate 0.0 0.0 {-z!r} -1.0 0.0 0.0 {period!r}",
+        *(["variable t1 equal tqx[1]"] if engine == "liggghts" else
+          ["compute tq low property/atom tqx", "compute tq1 low reduce sum c_tq",
+           "variable t1 equal c_tq1"]),       # LAMMPS has no tqx[i] in a formula: the lower sphere's, summed
+        "variable g1 equal fz[1]",
+        "thermo_style custom step v_t1 v_g1", "thermo_modify format float %.15g", f"run {steps}",
+        'print "RESULT ${t1} ${g1}"']) + "\n"
+
+
+@pytest.mark.skipif(shutil.which("liggghts") is None, reason="liggghts is not on PATH")
+@pytest.mark.parametrize("engine", ["liggghts", "lammps"])
+def test_a_rolling_contact_holds_mu_r_fn_r_star(engine, tmp_path):
+    """Rolling resistance on two spheres that roll on each other without slip (docs/theory.md 2.7): LIGGGHTS'
+    cdt holds mu_r F_n R* against the rolling from the first turn; LAMMPS' sds spring holds k R*^2 theta (theta
+    the relative rotation) until it reaches that same cap, at theta = mu_r F_n/(k R*), 2.4e-3 rad here."""
+    from tubedem.engines.lammps import ROLLING_OVERLAP
+
+    overlap, spin = 2.0e-6, 1.0e3
+    e_star, r_star = E_PA / (2 * (1 - NU**2)), D_M / 4
+    fn = 4.0 / 3.0 * e_star * math.sqrt(r_star * overlap) * overlap
+    cap = MU_R * fn * r_star
+    g_star = E_PA / (2 * (1 + NU)) / (2 * (2 - NU))
+    k_roll = 8 * g_star * math.sqrt(0.5 * (D_M / 2) * ROLLING_OVERLAP * (D_M / 2))
+    for steps in (500, 5000):                 # theta = 1e-3 rad (below the sds cap), then 1e-2 rad (past it)
+        torque, fz = run(engine, rolling_pair(engine, overlap, spin, steps), tmp_path)
+        assert abs(fz) == pytest.approx(fn, rel=1e-3)
+        spring = k_roll * r_star**2 * 2 * spin * steps * 1e-9
+        want = cap if engine == "liggghts" else min(spring, cap)
+        assert abs(torque) == pytest.approx(want, rel=2e-3), (engine, steps)

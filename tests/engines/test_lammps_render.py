@@ -173,3 +173,15 @@ def test_a_held_or_unloaded_piston_freezes_or_turns_its_displacement():
     assert both.index("variable piston_vz equal 0.0") < both.index("variable piston_vz equal ${piston_speed}")
     assert "variable piston_dz equal $(v_piston_dz:%.17g)+${piston_speed}*(step-$(step))*dt" in both
     assert 'print "tubedem: piston reversed from step ${final_step}"' in both
+
+
+def test_rolling_resistance_is_an_sds_spring_capped_at_mu_r():
+    """physics.rolling_friction on LAMMPS: every contact family (grains, tube, end plate, piston) gets `rolling sds
+    k 0 mu_r`, the spring's stiffness from tubedem.engines.lammps.rolling_stiffness (tests/engines/test_contact_law.py
+    measures the cap against LIGGGHTS' cdt)."""
+    sc = scene(physics__rolling_friction=0.1)
+    text = render_piston(sc, values(sc))
+    lines = [line for line in text.splitlines() if line.startswith(("pair_coeff", "fix tube", "fix bottom", "fix pistonwall"))]
+    assert len(lines) == 4 and all("rolling sds ${rolling_k} 0.0 ${rolling_friction}" in line for line in lines)
+    assert "variable rolling_k" in text and "variable rolling_friction" in text
+    assert "rolling" not in render_piston(scene(), values(scene()))

@@ -38,7 +38,8 @@ __all__ = ["RENDERED_EFFECTS", "check_scene", "render_piston", "lammps_values", 
 
 # what the LAMMPS stage renders; any other effect of a scene's piston stage is refused
 RENDERED_EFFECTS = ("gravity", "grain_friction", "tube_wall_friction", "piston_friction", "end_plate_friction",
-                    "damping", "per_atom_stress", "wall_forces", "velocities", "wall_heating", "stability_instruments")
+                    "damping", "rolling_resistance", "per_atom_stress", "wall_forces", "velocities", "wall_heating",
+                    "stability_instruments")
 
 # LIGGGHTS' stored tube force f_force_tube[1..3] is LAMMPS' fix wall/gran contacts, columns 2..4
 TUBE_FORCE = {"f_force_tube[1]": "f_tube[2]", "f_force_tube[2]": "f_tube[3]", "f_force_tube[3]": "f_tube[4]"}
@@ -48,7 +49,8 @@ LAMMPS_VAR_DOCS = {**VAR_DOCS,
                    "radius_min": "m, the smallest grain radius (for the time-step estimates)",
                    "density": "kg/m^3, grain density",
                    "tangential_damping": "LAMMPS mindlin x_gamma_t: tangential over normal damping, as LIGGGHTS'",
-                   "rayleigh_time": "s, Rayleigh time of the smallest grain"}
+                   "rayleigh_time": "s, Rayleigh time of the smallest grain",
+                   "rolling_k": "N/m, LAMMPS' sds rolling spring (its torque capped at mu_r F_n R*, as LIGGGHTS' cdt)"}
 
 
 def lammps_executable() -> str | None:
@@ -103,13 +105,29 @@ def _contact(on: dict, friction_effect: str, mu: str) -> str:
     tangential = (f"tangential mindlin NULL ${{tangential_damping}} ${{{mu}}}" if friction_effect in on
                   else "tangential linear_nohistory 0.0 0.0")
     rest = "${restitution}" if "damping" in on else "1.0"        # e = 1: no damping
-    return f"hertz/material ${{youngs_modulus}} {rest} ${{poisson}} {tangential} damping coeff_restitution"
+    # LIGGGHTS' cdt holds mu_r F_n R* against rolling; LAMMPS' sds reaches the same cap past a stiff spring
+    rolling = " rolling sds ${rolling_k} 0.0 ${rolling_friction}" if "rolling_resistance" in on else ""
+    return f"hertz/material ${{youngs_modulus}} {rest} ${{poisson}} {tangential}{rolling} damping coeff_restitution"
+
+
+ROLLING_OVERLAP = 1e-3       # the rolling spring's stiffness: the Mindlin k_t of two mean grains at this overlap over r
+
+
+def rolling_stiffness(scene: Scene) -> float:
+    """N/m, LAMMPS' sds rolling spring: k_t = 8 G* sqrt(R* delta) of two grains of bed.particle_diameter_m at an
+    overlap of ROLLING_OVERLAP of their radius, G* = G/(2 (2 - nu)). Past it the torque is capped at
+    mu_r F_n R*, LIGGGHTS' cdt torque; the spring only sets how soon a contact reaches that cap."""
+    m, r = scene.material, 0.5 * scene.bed.particle_diameter_m
+    g_star = m.youngs_modulus_pa / (2.0 * (1.0 + m.poisson_ratio)) / (2.0 * (2.0 - m.poisson_ratio))
+    return 8.0 * g_star * math.sqrt(0.5 * r * ROLLING_OVERLAP * r)
 
 
 def lammps_values(values: dict, scene: Scene, radius_min_m: float, lid_z_m: float) -> dict:
     """The LIGGGHTS piston stage's variables, less its mesh, plus what LAMMPS needs."""
     m = scene.material
     out = {k: v for k, v in values.items() if k != "piston_stl"}
+    if "rolling_friction" in out:
+        out["rolling_k"] = rolling_stiffness(scene)
     out.update({"lid_z": lid_z_m, "radius_min": radius_min_m, "density": m.density_kg_m3,
                 "tangential_damping": tangential_damping_ratio(m.poisson_ratio),
                 "rayleigh_time": rayleigh_time_s(radius_min_m, m.density_kg_m3, m.youngs_modulus_pa, m.poisson_ratio)})
