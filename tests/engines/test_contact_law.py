@@ -186,3 +186,73 @@ def test_a_rolling_contact_holds_mu_r_fn_r_star(engine, tmp_path):
         spring = k_roll * r_star**2 * 2 * spin * steps * 1e-9
         want = cap if engine == "liggghts" else min(spring, cap)
         assert abs(torque) == pytest.approx(want, rel=2e-3), (engine, steps)
+
+
+K_COH = 1.0e7          # J/m^3: large enough that the pull is a few per cent of the Hertz force here
+
+
+def cohesive_pair(engine: str, overlap_m: float) -> str:
+    """Two spheres squeezed ``overlap_m`` together at rest with cohesion: LIGGGHTS' sjkr (energy density K_COH),
+    LAMMPS' DMT with the surface energy that stands for it (tubedem.engines.lammps.cohesion_gamma)."""
+    text = two_spheres(engine, -overlap_m / 2, 0.0, 0)
+    if engine == "liggghts":
+        text = text.replace("pair_style gran model hertz tangential history",
+                            "pair_style gran model hertz tangential history cohesion sjkr")
+        return text.replace(f"fix m4 all property/global coefficientFriction peratomtypepair 1 {MU!r}",
+                            f"fix m4 all property/global coefficientFriction peratomtypepair 1 {MU!r}\n"
+                            f"fix m6 all property/global cohesionEnergyDensity peratomtypepair 1 {K_COH!r}")
+    from tubedem.engines.lammps import COHESION_OVERLAP
+
+    gamma = 0.5 * K_COH * COHESION_OVERLAP * D_M / 2
+    text = text.replace(f"hertz/material {E_PA!r} {E_REST!r} {NU!r}", f"dmt {E_PA!r} 0.0 {NU!r} {gamma!r}")
+    return text.replace("damping coeff_restitution", "damping viscoelastic")
+
+
+@pytest.mark.skipif(shutil.which("liggghts") is None, reason="liggghts is not on PATH")
+def test_cohesion_sjkr_against_its_lammps_stand_in(tmp_path):
+    """LIGGGHTS' sjkr pulls two spheres together with k_c times their contact area, k_c pi delta (4 r - delta)/4;
+    LAMMPS has no such model, and its DMT pull 4 pi gamma R* is constant. With gamma = k_c delta_ref/2 the two
+    agree at delta_ref = 1e-3 r; at four times that overlap sjkr pulls four times as hard (docs/theory.md 2.7).
+    Each engine's force is its own formula to 0.1%."""
+    from tubedem.engines.lammps import COHESION_OVERLAP
+
+    e_star, r_star, r = E_PA / (2 * (1 - NU**2)), D_M / 4, D_M / 2
+    gamma = 0.5 * K_COH * COHESION_OVERLAP * r
+    pulls = {}
+    for overlap in (COHESION_OVERLAP * r, 4 * COHESION_OVERLAP * r):
+        hertz = 4.0 / 3.0 * e_star * math.sqrt(r_star * overlap) * overlap
+        sjkr = K_COH * math.pi * overlap * (4 * r - overlap) / 4
+        dmt = 4 * math.pi * gamma * r_star
+        for engine, pull in (("liggghts", sjkr), ("lammps", dmt)):
+            force, _ = run(engine, cohesive_pair(engine, overlap), tmp_path)
+            assert force == pytest.approx(hertz - pull, rel=1e-3), (engine, overlap)
+            pulls[engine, overlap] = hertz - force
+    lo, hi = COHESION_OVERLAP * r, 4 * COHESION_OVERLAP * r
+    assert pulls["lammps", lo] == pytest.approx(pulls["liggghts", lo], rel=2e-3)
+    assert pulls["liggghts", hi] / pulls["lammps", hi] == pytest.approx(4.0, rel=2e-3)
+
+
+@pytest.mark.skipif(shutil.which("liggghts") is None, reason="liggghts is not on PATH")
+def test_cohesive_lammps_damping_matches_at_its_reference_overlap_only(tmp_path):
+    """LAMMPS takes its coeff_restitution damping with a non-cohesive normal model only, so a cohesive scene's
+    contacts are damped viscoelastically, eta_n = eta_n0 a m*, matched to LIGGGHTS' restitution damping
+    (which grows as sqrt(a)) at the reference overlap (tubedem.engines.lammps.cohesion_damping). A head-on
+    collision then rebounds at e = 0.5 on LIGGGHTS at any speed, and on LAMMPS a little above it at 0.1 m/s (its
+    overlap below the reference: less damping) and below it at 1 m/s (measured: 0.56 and 0.40)."""
+    import types
+
+    from tubedem.engines.lammps import cohesion_damping
+
+    sc = types.SimpleNamespace(material=types.SimpleNamespace(youngs_modulus_pa=E_PA, poisson_ratio=NU, density_kg_m3=RHO,
+                                                              restitution=E_REST),
+                               bed=types.SimpleNamespace(particle_diameter_m=D_M))
+    eta = cohesion_damping(sc)
+    e = {}
+    for speed, steps in ((0.1, 200000), (1.0, 40000)):
+        e["liggghts", speed] = run("liggghts", two_spheres("liggghts", 1e-5, speed, steps), tmp_path)[1] / speed
+        text = two_spheres("lammps", 1e-5, speed, steps).replace(
+            f"hertz/material {E_PA!r} {E_REST!r} {NU!r}", f"dmt {E_PA!r} {eta!r} {NU!r} 0.0").replace(
+            "damping coeff_restitution", "damping viscoelastic")
+        e["lammps", speed] = run("lammps", text, tmp_path)[1] / speed
+    assert e["liggghts", 0.1] == pytest.approx(E_REST, rel=1e-3) and e["liggghts", 1.0] == pytest.approx(E_REST, rel=1e-3)
+    assert E_REST < e["lammps", 0.1] < 0.65 and 0.35 < e["lammps", 1.0] < E_REST

@@ -91,7 +91,6 @@ def test_only_the_effects_a_scene_calls_for():
 
 
 @pytest.mark.parametrize("edit, key", [
-    ({"physics__cohesion_energy_density_j_m3": 1e3}, "cohesion"),
     ({"output__restart_every_frames": 5}, "restart_files"),
 ])
 def test_what_lammps_does_not_render_is_refused(edit, key):
@@ -185,3 +184,16 @@ def test_rolling_resistance_is_an_sds_spring_capped_at_mu_r():
     assert len(lines) == 4 and all("rolling sds ${rolling_k} 0.0 ${rolling_friction}" in line for line in lines)
     assert "variable rolling_k" in text and "variable rolling_friction" in text
     assert "rolling" not in render_piston(scene(), values(scene()))
+
+
+def test_cohesion_is_dmt_with_viscoelastic_damping():
+    """physics.cohesion_energy_density_j_m3 on LAMMPS: every contact family's normal model becomes DMT with the
+    surface energy that stands for sjkr, damped viscoelastically (LAMMPS takes coeff_restitution with a
+    non-cohesive model only); tests/engines/test_contact_law.py measures both against LIGGGHTS on one contact."""
+    sc = scene(physics__cohesion_energy_density_j_m3=1e4)
+    text = render_piston(sc, values(sc))
+    lines = [line for line in text.splitlines() if line.startswith(("pair_coeff", "fix tube", "fix bottom", "fix pistonwall"))]
+    assert len(lines) == 4
+    assert all("dmt ${youngs_modulus} ${cohesion_eta} ${poisson} ${cohesion_gamma}" in line
+               and "damping viscoelastic" in line and "coeff_restitution" not in line for line in lines)
+    assert "variable cohesion_gamma" in text and "variable cohesion_eta" in text

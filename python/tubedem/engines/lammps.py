@@ -38,8 +38,8 @@ __all__ = ["RENDERED_EFFECTS", "check_scene", "render_piston", "lammps_values", 
 
 # what the LAMMPS stage renders; any other effect of a scene's piston stage is refused
 RENDERED_EFFECTS = ("gravity", "grain_friction", "tube_wall_friction", "piston_friction", "end_plate_friction",
-                    "damping", "rolling_resistance", "per_atom_stress", "wall_forces", "velocities", "wall_heating",
-                    "stability_instruments")
+                    "damping", "rolling_resistance", "cohesion", "per_atom_stress", "wall_forces", "velocities",
+                    "wall_heating", "stability_instruments")
 
 # LIGGGHTS' stored tube force f_force_tube[1..3] is LAMMPS' fix wall/gran contacts, columns 2..4
 TUBE_FORCE = {"f_force_tube[1]": "f_tube[2]", "f_force_tube[2]": "f_tube[3]", "f_force_tube[3]": "f_tube[4]"}
@@ -50,7 +50,9 @@ LAMMPS_VAR_DOCS = {**VAR_DOCS,
                    "density": "kg/m^3, grain density",
                    "tangential_damping": "LAMMPS mindlin x_gamma_t: tangential over normal damping, as LIGGGHTS'",
                    "rayleigh_time": "s, Rayleigh time of the smallest grain",
-                   "rolling_k": "N/m, LAMMPS' sds rolling spring (its torque capped at mu_r F_n R*, as LIGGGHTS' cdt)"}
+                   "rolling_k": "N/m, LAMMPS' sds rolling spring (its torque capped at mu_r F_n R*, as LIGGGHTS' cdt)",
+                   "cohesion_gamma": "J/m^2, LAMMPS' DMT surface energy standing for LIGGGHTS' sjkr (equal pull at 1e-3 r)",
+                   "cohesion_eta": "1/(m s), LAMMPS' viscoelastic damping with DMT (LIGGGHTS' restitution damping at 1e-3 r)"}
 
 
 def lammps_executable() -> str | None:
@@ -107,10 +109,27 @@ def _contact(on: dict, friction_effect: str, mu: str) -> str:
     rest = "${restitution}" if "damping" in on else "1.0"        # e = 1: no damping
     # LIGGGHTS' cdt holds mu_r F_n R* against rolling; LAMMPS' sds reaches the same cap past a stiff spring
     rolling = " rolling sds ${rolling_k} 0.0 ${rolling_friction}" if "rolling_resistance" in on else ""
+    # LIGGGHTS' sjkr pulls with k_c times the contact area (about pi R delta); LAMMPS' nearest is DMT's constant
+    # 4 pi gamma R, equal to it at COHESION_OVERLAP (docs/theory.md 2.7)
+    if "cohesion" in on:
+        # LAMMPS takes coeff_restitution (LIGGGHTS' damping) with a non-cohesive normal model only: with DMT,
+        # viscoelastic damping, matched to LIGGGHTS' at the same reference overlap (cohesion_damping)
+        eta = "${cohesion_eta}" if "damping" in on else "0.0"
+        return f"dmt ${{youngs_modulus}} {eta} ${{poisson}} ${{cohesion_gamma}} {tangential}{rolling} damping viscoelastic"
     return f"hertz/material ${{youngs_modulus}} {rest} ${{poisson}} {tangential}{rolling} damping coeff_restitution"
 
 
 ROLLING_OVERLAP = 1e-3       # the rolling spring's stiffness: the Mindlin k_t of two mean grains at this overlap over r
+COHESION_OVERLAP = 1e-3      # DMT's constant pull equals sjkr's at this overlap over the mean grain's radius
+
+
+def cohesion_gamma(scene: Scene) -> float:
+    """J/m^2, LAMMPS' DMT surface energy standing for LIGGGHTS' sjkr energy density k_c: sjkr pulls two grains of
+    radius r with k_c pi delta (4 r - delta)/4 and a grain on a wall with k_c pi delta (2 r - delta), DMT with
+    4 pi gamma R* and 4 pi gamma r; both agree at delta = COHESION_OVERLAP r with gamma = k_c delta/2. Above that
+    overlap sjkr pulls harder, in proportion, below it DMT does."""
+    r = 0.5 * scene.bed.particle_diameter_m
+    return 0.5 * scene.physics.cohesion_energy_density_j_m3 * COHESION_OVERLAP * r
 
 
 def rolling_stiffness(scene: Scene) -> float:
@@ -122,12 +141,29 @@ def rolling_stiffness(scene: Scene) -> float:
     return 8.0 * g_star * math.sqrt(0.5 * r * ROLLING_OVERLAP * r)
 
 
+def cohesion_damping(scene: Scene) -> float:
+    """1/(m s), LAMMPS' viscoelastic eta_n0 (eta_n = eta_n0 a m*) that gives two mean grains at COHESION_OVERLAP
+    LIGGGHTS' restitution damping gamma_n = 2 sqrt(5/6) |beta| sqrt(S_n m*), S_n = 2 E* a,
+    beta = ln e / sqrt(ln^2 e + pi^2). It grows as a where LIGGGHTS' grows as sqrt(a)."""
+    m, r = scene.material, 0.5 * scene.bed.particle_diameter_m
+    e_star = m.youngs_modulus_pa / (2.0 * (1.0 - m.poisson_ratio**2))
+    a = math.sqrt(0.5 * r * COHESION_OVERLAP * r)
+    m_star = 0.5 * m.density_kg_m3 * 4.0 / 3.0 * math.pi * r**3
+    ln_e = math.log(m.restitution)
+    beta = abs(ln_e) / math.sqrt(ln_e**2 + math.pi**2)
+    return 2.0 * math.sqrt(5.0 / 6.0) * beta * math.sqrt(2.0 * e_star * a * m_star) / (a * m_star)
+
+
 def lammps_values(values: dict, scene: Scene, radius_min_m: float, lid_z_m: float) -> dict:
     """The LIGGGHTS piston stage's variables, less its mesh, plus what LAMMPS needs."""
     m = scene.material
     out = {k: v for k, v in values.items() if k != "piston_stl"}
     if "rolling_friction" in out:
         out["rolling_k"] = rolling_stiffness(scene)
+    if "cohesion_energy_density" in out:
+        out["cohesion_gamma"] = cohesion_gamma(scene)
+        if scene.material.restitution < 1.0:
+            out["cohesion_eta"] = cohesion_damping(scene)
     out.update({"lid_z": lid_z_m, "radius_min": radius_min_m, "density": m.density_kg_m3,
                 "tangential_damping": tangential_damping_ratio(m.poisson_ratio),
                 "rayleigh_time": rayleigh_time_s(radius_min_m, m.density_kg_m3, m.youngs_modulus_pa, m.poisson_ratio)})
