@@ -55,12 +55,12 @@ def run_cli(*args, cwd=ROOT, timeout=600):
                           capture_output=True, text=True, timeout=timeout)
 
 
-def run_scene(text: str, directory: Path, name: str) -> Path:
+def run_scene(text: str, directory: Path, name: str, *args) -> Path:
     """Write scene ``text`` to ``directory/<name>.toml``, run it quietly into ``directory/run`` (asserting
-    it finished) and return the run directory."""
+    it finished; ``args``: more options of `tubedem run`) and return the run directory."""
     scene = directory / f"{name}.toml"
     scene.write_text(text)
-    proc = run_cli("run", scene, "--out", directory / "run", "--quiet")
+    proc = run_cli("run", scene, "--out", directory / "run", "--quiet", *args)
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert_documented(directory / "run")
     return directory / "run"

@@ -31,7 +31,9 @@ def regimes(tmp_path_factory):
     out = {}
     for u in (1.0, 16.0):
         (root / f"u{u:g}").mkdir()
-        run = tubedem.open_run(run_scene(_scene(u), root / f"u{u:g}", f"u{u:g}"))
+        # the fast run presses the slow run's bed: one seed, one packing (tubedem run --packing)
+        reuse = ("--packing", root / "u1" / "run") if u == 16.0 else ()
+        run = tubedem.open_run(run_scene(_scene(u), root / f"u{u:g}", f"u{u:g}", *reuse))
         cal, law = calibrate(run.summary, run.profiles, table)
         out[u] = (run.summary, run_regime(predict(run.summary, run.profiles, cal, law), run.profiles, run.summary)[0])
         out[f"run_{u:g}"] = (run, cal)
@@ -66,6 +68,32 @@ def test_the_regime_command_measures_a_sweep_as_the_library_does(regimes):
     assert qs[1.0]["total"]["half_depth_over_dem"] == pytest.approx(want["total"]["half_depth_over_dem"], rel=1e-9)
     proc = run_cli("regime", root / "u1", "--law", root / "law.json")
     assert proc.returncode == 2 and "no sweep.csv" in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_the_fast_run_pressed_the_slow_runs_bed(regimes):
+    """tubedem run --packing: the 16 m/s run took the 1 m/s run's packing/ (the same bytes, the preload's
+    restart file with them) and says so; its bed's numbers are the slow run's."""
+    import hashlib
+
+    root = regimes["root"]
+    fast, slow = regimes[16.0][0], regimes[1.0][0]
+    assert fast["packing_from_run"] == "run" and "packing_from_run" not in slow
+    for f in ("packing.data", "preloaded.restart"):
+        a, b = (hashlib.sha256((root / u / "run" / "packing" / f).read_bytes()).hexdigest() for u in ("u1", "u16"))
+        assert a == b, f
+    for key in ("phi0", "preload_stress_pa", "n_particles", "bed_length_m"):
+        assert fast[key] == slow[key], key
+    assert (root / "u16" / "run" / "logs" / "log.preload").is_file()
+
+
+def test_a_bed_of_another_scene_is_refused_in_one_line(regimes, tmp_path):
+    from helpers import run_cli
+
+    scene = tmp_path / "other.toml"
+    scene.write_text(_scene(1.0).replace("length_m = 0.030", "length_m = 0.020"))
+    proc = run_cli("run", scene, "--out", tmp_path / "run", "--packing", regimes["root"] / "u1" / "run")
+    assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1 and "packed another bed" in proc.stderr
+    assert not (tmp_path / "run" / "summary.json").exists()
 
 
 def test_the_bed_is_pressed_to_its_preload(regimes):

@@ -50,11 +50,15 @@ def _cmd_run(args) -> int:
 
     if args.resume and args.overwrite:
         raise UserInputError("run: --resume and --overwrite: allowed: one of them")
+    if args.packing and args.resume:
+        raise UserInputError("run: --packing and --resume: allowed: one of them (a resumed run keeps its own bed)")
     with signals_stop_the_run():
         scene = with_engine_options(load(args.scene), args.np, args.engine)
         out = args.out or _default_out(scene)
+        if args.packing and Path(args.packing).resolve() == Path(out).resolve():
+            raise UserInputError(f"--packing {args.packing}: the run's own --out; allowed: another run's directory")
         run = Run(scene, out, progress=None if not args.no_progress else False, echo=_echo(args.quiet),
-                  overwrite=args.overwrite)
+                  overwrite=args.overwrite, packing_from=args.packing)
         summary = run.resume() if args.resume else run.execute()
     where = run.location
     print(json_text(run_digest(summary) | {"stage_wall_time_s": summary["stage_wall_time_s"], "run_dir": str(where)}, indent=2))
@@ -178,6 +182,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--resume", action="store_true",
                    help="continue a killed piston stage in --out from its newest restart file")
     r.add_argument("--overwrite", action="store_true", help=OVERWRITE_HELP)
+    r.add_argument("--packing", metavar="RUN_DIR",
+                   help="press the bed another run packed (its packing/ and packing logs copied), if its scene differs "
+                        "from this one only in [piston] and [output]: a piston-speed sweep packs each seed once")
     r.set_defaults(func=_cmd_run)
     k = sub.add_parser("pack", help="build only the packing of a scene (packing/ of the run directory)",
                        parents=[engine_options(engine=False)])

@@ -34,10 +34,11 @@ class Run:
     ``location`` is where the run is when it ends (``<out>.failed`` for a failed replacement)."""
 
     def __init__(self, scene: Scene, out: str | Path, progress: bool | None = None, echo=print,
-                 overwrite: bool = False):
+                 overwrite: bool = False, packing_from: str | Path | None = None):
         self.scene = scene
         self.out = Path(out)
         self.overwrite = overwrite
+        self.packing_from = packing_from            # a finished run whose bed this one presses (shared_packing)
         self.location = self.out
         self.dir = RunDir(out)
         self.ctx = RunContext(scene, self.dir, echo, progress)
@@ -57,7 +58,7 @@ class Run:
                               f"{held.shown(held.build)}")
             self.dir.prepare(self.scene)
             with self.dir.failing():
-                bed = self.packing()
+                bed = self.packing() if self.packing_from is None else self.reused_packing()
                 if packing_only:
                     summary = bed.stats | {"stage_wall_time_s": dict(self.ctx.wall)}
                     self.dir.done()
@@ -100,6 +101,22 @@ class Run:
             (bed, processes), dt_pour = generate(self.ctx), None
         bed = perturb(self.ctx, bed, processes, dt_pour)
         return preload(self.ctx, bed) if self.scene.preload.stress_pa > 0 else bed
+
+    def reused_packing(self) -> BedResult:
+        """The bed of ``packing_from`` (tubedem.run.shared_packing), its stage steps with it; the copy's time
+        is this run's packing time, and summary.json names the run it came from (packing_from_run)."""
+        import time
+        from dataclasses import replace
+
+        from tubedem.run.shared_packing import reuse_packing
+
+        t0 = time.perf_counter()
+        bed, steps = reuse_packing(self.packing_from, self.dir.path, self.scene.text or "",
+                                   lambda n: processes_for(self.scene, n))
+        self.ctx.steps.update({k: v for k, v in steps.items() if k != "piston"})
+        self.ctx.wall["reuse_packing"] = time.perf_counter() - t0
+        self.ctx.echo(f"[packing] the bed of {self.packing_from} ({bed.n_particles} grains, phi0 = {bed.solid_fraction:.4f})")
+        return replace(bed, stats={**bed.stats, "packing_from_run": Path(self.packing_from).name})
 
     def measure(self, bed: BedResult, result: PistonResult) -> dict:
         """The measurements of the piston stage (run/measure.py): summary.json and the plots; FAILED

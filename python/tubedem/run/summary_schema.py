@@ -64,6 +64,8 @@ SUMMARY: tuple[SummaryField, ...] = (
     _f("packing_max_overlap_over_radius", "-", "largest grain-grain overlap over the smaller radius of the bed the piston "
        "stage starts from (the stroke's own is stability.max_overlap_over_radius)", _P),
     _f("max_wall_overlap_over_radius", "-", "largest grain-wall overlap over the radius of that bed", _P),
+    _f("packing_from_run", "", "the run directory (its name) whose packing stages built this run's bed (run --packing)",
+       "run/shared_packing.py", "--packing"),
     _f("phi0_before_preload", "-", "solid fraction before the preload stage", _P, "[preload]"),
     _f("bed_length_before_preload_m", "m", "bed length before the preload stage", _P, "[preload]"),
     _f("preload_stress_pa", "Pa", "axial stress the preload pressed the bed to", _P, "[preload]"),

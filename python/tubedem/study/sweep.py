@@ -125,8 +125,9 @@ def plan(scene_path: str | os.PathLike, grid: dict[str, list], seeds: int, fixed
     return points
 
 
-def _run_point(point: SweepPoint, run_dir: str, command: list[str]) -> SweepPoint:
-    """Run one point as ``tubedem run`` (in a subprocess of its own) unless it already finished."""
+def _run_point(point: SweepPoint, run_dir: str, command: list[str], donor=None) -> SweepPoint:
+    """Run one point as ``tubedem run`` (in a subprocess of its own) unless it already finished; ``donor()``
+    names a run whose bed it may press (``--packing``), or None."""
     out = Path(run_dir)
     summary_file = out / "summary.json"
     if summary_file.is_file():
@@ -150,7 +151,9 @@ def _run_point(point: SweepPoint, run_dir: str, command: list[str]) -> SweepPoin
         if _STOPPING.is_set():
             point.status, point.error = "failed", "the sweep was stopped"
             return point
-        proc = subprocess.Popen([*command, "run", str(scene_file), "--out", str(out), "--quiet", "--no-progress"],
+        source = donor() if donor is not None else None
+        proc = subprocess.Popen([*command, "run", str(scene_file), "--out", str(out), "--quiet", "--no-progress",
+                                 *(["--packing", str(source)] if source else [])],
                                 stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
         _RUNNING.add(proc)
     try:
@@ -215,6 +218,25 @@ class Sweep:
     points: list[SweepPoint]
     out: Path
     command: list[str] = field(default_factory=lambda: [sys.executable, "-m", "tubedem.cli"])
+    share_packing: bool = False     # a point presses the bed an earlier point of the same packing built
+
+    def _donor(self, point: SweepPoint):
+        """The finder of a finished packing of the same bed as ``point`` (tubedem.run.shared_packing), for its run."""
+        if not self.share_packing:
+            return None
+        from tubedem.run.shared_packing import packing_key
+
+        key = packing_key(point.scene_text)
+        others = [p for p in self.points if p is not point and packing_key(p.scene_text) == key]
+
+        def find():
+            for p in others:
+                d = self.out / "runs" / p.label
+                # its piston stage has begun: the packing (or its copy) is complete
+                if (d / "logs" / "log.piston").is_file() and (d / "packing" / "state.json").is_file():
+                    return d
+            return None
+        return find
 
     def run(self, executor=None, jobs: int = 1, echo=None) -> list[SweepPoint]:
         echo = echo or (lambda msg: None)
@@ -225,7 +247,7 @@ class Sweep:
         futures = {}
         try:
             for p in self.points:
-                futures[executor.submit(_run_point, p, str(self.out / "runs" / p.label), self.command)] = p
+                futures[executor.submit(_run_point, p, str(self.out / "runs" / p.label), self.command, self._donor(p))] = p
             for n, (fut, p) in enumerate(futures.items(), start=1):
                 done = fut.result()
                 p.status, p.summary, p.wall_s, p.error = done.status, done.summary, done.wall_s, done.error
