@@ -69,7 +69,8 @@ def sweep(scene, speeds, seeds, out, jobs, strokes=False):
     t0 = time.perf_counter()
     points = [p for u in speeds for p in plan(scene, {"piston.speed_m_s": [u], **(
         {"piston.stroke_m": [stroke_m(u)]} if strokes else {})}, seeds)]
-    done = Sweep(points, out).run(jobs=jobs, echo=log)
+    # each seed packed and pressed once, its bed pressed at every speed (tubedem run --packing)
+    done = Sweep(points, out, share_packing=True).run(jobs=jobs, echo=log)
     runs = [tubedem.open_run(out / "runs" / p.label) for p in done if p.status in ("done", "skipped")]
     left = [{"label": p.label, "status": p.status, "error": p.error} for p in done if p.status not in ("done", "skipped")]
     return runs, left, time.perf_counter() - t0

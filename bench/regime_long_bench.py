@@ -46,7 +46,7 @@ def log(msg):
 
 def runs_of(scene, grid: dict, seeds: int, out: Path, jobs: int):
     points = [p for g in grid for p in plan(scene, g, seeds)] if isinstance(grid, list) else plan(scene, grid, seeds)
-    done = Sweep(points, out).run(jobs=jobs, echo=log)
+    done = Sweep(points, out, share_packing=True).run(jobs=jobs, echo=log)      # each seed packed once
     runs = [tubedem.open_run(out / "runs" / p.label) for p in done if p.status in ("done", "skipped")]
     left = [{"label": p.label, "status": p.status, "error": p.error} for p in done if p.status not in ("done", "skipped")]
     return runs, left
