@@ -204,3 +204,35 @@ def _state(pid: int) -> str:
             return fh.read().rsplit(")", 1)[1].split()[0]
     except OSError:
         return "gone"
+
+
+SHARING = textwrap.dedent("""
+    import json, sys, pathlib
+    args = sys.argv[1:]
+    out = pathlib.Path(args[args.index("--out") + 1])
+    for d in ("logs", "packing"):
+        (out / d).mkdir(parents=True, exist_ok=True)
+    packing = args[args.index("--packing") + 1] if "--packing" in args else None
+    (out / "packing" / "state.json").write_text("{}")
+    (out / "logs" / "log.piston").write_text("")
+    (out / "summary.json").write_text(json.dumps({"stable": True, "packing_from": packing}))
+""")
+
+
+def test_a_shared_packing_sweep_packs_each_seed_once(scene_file, tmp_path):
+    """Sweep(share_packing=True): a point presses the bed of an earlier point of its seed (its piston stage begun),
+    so three speeds at two seeds pack twice; without it, every point packs."""
+    f = tmp_path / "sharing.py"
+    f.write_text(SHARING)
+    pts = plan(scene_file, {"piston.speed_m_s": [0.1, 0.2, 0.3]}, seeds=2)
+    done = Sweep(pts, tmp_path / "shared", command=[sys.executable, str(f)], share_packing=True).run(jobs=1)
+    donors = {p.label: p.summary["packing_from"] for p in done}
+    packed = [k for k, v in donors.items() if v is None]
+    assert len(packed) == 2
+    assert {k.split("seed=")[1] for k in packed} == {str(p.seed) for p in pts}
+    for p in done:
+        if donors[p.label] is not None:
+            assert Path(donors[p.label]).name.split("seed=")[1] == str(p.seed)      # its own seed's bed
+    plain = Sweep(plan(scene_file, {"piston.speed_m_s": [0.1, 0.2]}, seeds=1), tmp_path / "plain",
+                  command=[sys.executable, str(f)]).run(jobs=1)
+    assert all(p.summary["packing_from"] is None for p in plain)
