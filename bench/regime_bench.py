@@ -521,15 +521,18 @@ def report(out, seeds):
                              f"{_pm(r['mach_lead_continuum'], r['mach_lead_continuum_sd'])} |")
         lines.append("")
     lines += ["## What a run costs", "",
-              "Wall time of each stage as the runs recorded it (2 MPI processes on this 2-core machine), mean over the "
-              "seeds; the continuum solve of one run (1500 cells) takes 1-4 s.", "",
+              "Wall time of each stage as the runs recorded it (2 MPI processes on this 2-core machine, shared with "
+              "other benches: not a timing), mean over the seeds; 'reused': the run pressed the bed of its seed's first "
+              "run (tubedem run --packing); the continuum solve of one run (1500 cells) takes 1-4 s.", "",
               "| u_p (m/s) | grains | generate (s) | preload (s) | piston (s) | analysis (s) |", "|---|---|---|---|---|---|"]
     for u in sorted({h["piston_speed_m_s"] for h in out["histories"]}):
         hs = [h for h in out["histories"] if h["piston_speed_m_s"] == u]
         mean = {k: np.mean([h["wall_s"][k] for h in hs if h["wall_s"].get(k) is not None] or [math.nan])
                 for k in ("generate", "preload", "piston", "analysis")}
-        lines.append(f"| {u:g} | {hs[0]['n_particles']} | {mean['generate']:.1f} | {mean['preload']:.1f} | "
-                     f"{mean['piston']:.1f} | {mean['analysis']:.1f} |")
+        cell = {k: "reused" if k in ("generate", "preload") and not math.isfinite(v) else (f"{v:.1f}" if math.isfinite(v) else "-")
+                for k, v in mean.items()}
+        lines.append(f"| {u:g} | {hs[0]['n_particles']} | {cell['generate']} | {cell['preload']} | "
+                     f"{cell['piston']} | {cell['analysis']} |")
     lines.append("")
     w = out["sweep_wall_s"]
     w_all = out.get("with_unpressed_beds")
