@@ -72,13 +72,23 @@ def main() -> int:
         try:
             row |= pulse_sound_speed(run)
         except UserInputError as exc:
-            row["pulse_error"] = str(exc)
+            row["pulse_error"] = str(exc).replace(str(run.path), portable(run.path))
         runs.append(row)
     a_law = a_law or law_sound_speed(law, 1e5)["sound_speed_m_s"]
 
     def resting(group):
-        return [{"run": portable(r.path), "seed": r.summary.get("seed"), "piston_speed_m_s": r.summary["piston_speed_m_s"],
-                 **resting_state(r, WINDOW_SHARE * float(r.summary["bed_length_m"]) / a_law)} for r in group]
+        # one bed a seed: a seed's runs press one bed (packed once, or the same bytes packed again), and
+        # before any wave arrives its end plate reads the same
+        seen, rows = set(), []
+        for r in group:
+            seed = r.scene.scene.seed
+            if seed in seen:
+                continue
+            seen.add(seed)
+            rows.append({"run": portable(r.path), "seed": seed,
+                         "preload_reached": float(r.summary["preload_stress_pa"]) / float(r.scene.preload.stress_pa),
+                         **resting_state(r, WINDOW_SHARE * float(r.summary["bed_length_m"]) / a_law)})
+        return rows
 
     result = {"provenance": provenance(__file__, sys.argv[1:]), "runs": runs, "left_out": left,
               "law_runs": len(law.get("runs", [])), "law_sound_speed_m_s": a_law,
@@ -105,15 +115,16 @@ def report(res) -> str:
              f"a0 = {a:.0f} m/s of the loading law at the preload: sqrt(phi dSigma_zz/dphi / rho0) over its first four "
              f"rows, from the regime bench's law, {res['law_runs']} runs of law_preloaded.toml) against the preload: "
              "its mean, lowest and highest, minus 1 (0 for a bed at rest; tubedem.study.sound.resting_state).", "",
-             "| bed | runs | mean / preload - 1 | lowest / preload - 1 | highest / preload - 1 |", "|---|---|---|---|---|"]
+             "| bed | seed | the servo's final stress / preload | mean / preload - 1 | lowest / preload - 1 | highest / preload - 1 |",
+             "|---|---|---|---|---|---|"]
     groups = [("the regime bench's (regime_preloaded.toml; held 1 ms by the servo, no drag)", res["resting_regime_bed"]),
               ("the pulse bed without the drag (sound_pulse.toml before preload.settle_damping_s)", res["resting_undamped_pulse_bed"]),
               ("the pulse bed with the drag (sound_pulse.toml, preload.settle_damping_s = 0.1 ms)",
-               [r["resting"] for r in res["runs"]])]
+               [r["resting"] | {"seed": r["seed"], "preload_reached": r["preload_stress_pa"] / 1e5} for r in res["runs"]])]
     for name, g in groups:
-        if g:
-            lines.append(f"| {name} | {len(g)} | {_pm(_ms(g, 'end_mean_over_preload'))} | {_pm(_ms(g, 'end_low_over_preload'))} | "
-                         f"{_pm(_ms(g, 'end_high_over_preload'))} |")
+        for r in g:
+            lines.append(f"| {name} | {r['seed']} | {r['preload_reached']:.2f} | {r['end_mean_over_preload']:+.2f} | "
+                         f"{r['end_low_over_preload']:+.2f} | {r['end_high_over_preload']:+.2f} |")
     lines += ["", "The pulse: the bed pushed between frictionless walls at u = "
               f"{', '.join(f'{u:g}' for u in SPEEDS)} m/s, a step of rho0 a0 u ahead. a0 from the flight time (the pressed "
               "length over the time the end plate's added force first reaches half its plateau, the last quarter of "
