@@ -108,6 +108,57 @@ def readme_claims():
     ]
 
 
+def regime_claims():
+    """The regime bench's figures on the Benchmarks page and in the README (bench/regime.json, sound.json,
+    regime_long.json)."""
+    r = bench("regime.json")
+    q = {row["piston_speed_m_s"]: row for row in r["quasi_static"]["speeds"]}
+
+    def late(u, form):
+        m, sd = q[u][form]["piston_over_dem_late_median"]
+        return f"{pct(m)} ± {sd:.1%}"
+    pf = {row["piston_speed_m_s"]: row for row in r["preload_friction"]["summary"]["speeds"]}
+    ad = {row["piston_speed_m_s"]: row for row in r["preloaded"]["speeds"]}
+    dem, con, hk = (r["preloaded"]["critical_dem"], r["preloaded"]["critical_continuum"],
+                    r["preloaded"]["critical_hill_kapila"])
+    whole = r["preload_friction"]["summary"]["critical_continuum"]
+    bad = sorted({k.split("seed=")[1] for k, v in r["preload_reached"].items() if abs(v - 1) > 0.1})
+    lo_h = min(q[u]["total"]["half_depth_over_dem"][0] for u in (0.5, 1.0))
+    hi_h = max(q[u]["total"]["half_depth_over_dem"][0] for u in (0.5, 1.0))
+    situ = [q[u]["in_situ_compaction_over_law"][0] for u in (0.5, 1.0, 2.0)]
+    fit = [q[u]["decay_length_fitted_over_lf"][0] for u in (0.5, 1.0, 2.0)]
+    rest = {row["seed"]: row for row in bench("sound.json")["resting_regime_bed"]}
+    ok = [v for k, v in rest.items() if str(k) not in bad]
+    long_ = {row["piston_speed_m_s"]: row for row in bench("regime_long.json")["speeds"]}
+    return [
+        f"the total form is {late(0.5, 'total')} above the DEM at 0.5 m/s, {late(1.0, 'total')} at 1 m/s and "
+        f"{late(2.0, 'total')} at 2 m/s; the added form {late(0.5, 'added')}, {late(1.0, 'added')} and {late(2.0, 'added')}",
+        f"the depth at which the grains have moved half the piston's travel is {lo_h:.2f}-{hi_h:.2f} times the DEM's "
+        f"in the total form",
+        f"the grains compacted in place {min(situ):.2f}-{max(situ):.2f} times as much as the law's bed at the same stress, "
+        f"and the DEM's own stress decays over {min(fit):.2f}-{max(fit):.2f} l_f",
+        f"the full continuum is {late(0.5, 'continuum')} off at 0.5 m/s, and {late(0.5, 'continuum_preload_friction')} "
+        "with the preload's friction",
+        f"M_lead {ad[0.5]['mach_lead_dem']:.2f} ± {ad[0.5]['mach_lead_dem_sd']:.2f} (DEM), "
+        f"{ad[0.5]['mach_lead_continuum']:.2f} (continuum, added stress held) and {pf[0.5]['mach_lead_continuum']:.2f} "
+        "(whole stress held) at 0.5 m/s",
+        f"decay rates {ad[0.5]['decay_rate_dem']:.2f} ± {ad[0.5]['decay_rate_dem_sd']:.2f}, "
+        f"{ad[0.5]['decay_rate_continuum']:.2f} and {pf[0.5]['decay_rate_continuum']:.2f}",
+        f"late amplitudes {ad[0.5]['amplitude_late_dem_pa'] / 1e3:.0f} ± {ad[0.5]['amplitude_late_dem_pa_sd'] / 1e3:.0f} kPa, "
+        f"{ad[0.5]['amplitude_late_continuum_pa'] / 1e3:.0f} kPa and {pf[0.5]['amplitude_late_continuum_pa'] / 1e3:.0f} kPa",
+        f"M_crit is {dem['mach_crit']:.4f} ({dem['interval_16_84'][0]:.4f}-{dem['interval_16_84'][1]:.4f}) from the DEM, "
+        f"{whole['mach_crit']:.4f} ({whole['interval_16_84'][0]:.4f}-{whole['interval_16_84'][1]:.4f}) from the continuum "
+        f"with the whole stress held and {con['mach_crit']:.4f} with the added stress only, against the generalised "
+        f"Hill & Kapila {hk['mach_crit']:.4f} ± {hk['mach_crit_sd']:.4f}",
+        "left out the seed whose servo ended at " + ", ".join(f"{r['preload_reached'][k]:.2f}" for k in r["preload_reached"]
+                                                             if k.endswith(bad[0]) and k.startswith("speed_m_s=0.5_")),
+        f"the end plate reads {min(v['end_low_over_preload'] for v in ok):+.0%} to {max(v['end_high_over_preload'] for v in ok):+.0%} "
+        "of the preload above it",
+        f"t~ reaches {long_[1.0]['scaled_time_end'][0]:.1f} at 1 m/s but only {long_[8.0]['scaled_time_end'][0]:.1f} at 8 m/s "
+        f"and {long_[16.0]['scaled_time_end'][0]:.1f} at 16 m/s",
+    ]
+
+
 def engine_scenes_claims():
     """Which scenes run on which engine (bench/engine_scenes.json), as the README quotes it."""
     rows = bench("engine_scenes.json")["scenes"]
@@ -254,7 +305,7 @@ def jammed_claims():
             if je["n_predicted_ci95"][0] <= je["n_measured"] <= je["n_predicted_ci95"][1] else "the measured n lies outside"]
 
 
-@pytest.mark.parametrize("claim", cell_law_claims() + shock_cell_claims() + engines_claims() + jammed_claims() + hugoniot_long_claims() + hugoniot_loose_claims() + engines_table_claims() + engine_time_claims() + friction_claims() + seeds_shock_claims() + wall_phi_claims())
+@pytest.mark.parametrize("claim", cell_law_claims() + shock_cell_claims() + engines_claims() + jammed_claims() + hugoniot_long_claims() + hugoniot_loose_claims() + engines_table_claims() + engine_time_claims() + friction_claims() + seeds_shock_claims() + wall_phi_claims() + regime_claims())
 def test_the_docs_quote_their_bench(claim):
     claim = " ".join(claim.replace("+-", "-").split())
     assert claim in DOCS_FLAT, f"neither README nor docs/ says, as its bench does: {claim!r}"
