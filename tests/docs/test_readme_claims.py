@@ -167,7 +167,7 @@ def engine_scenes_claims():
             f"LAMMPS, and {sum(r['end_to_end_without_liggghts'] for r in rows)} run end to end without LIGGGHTS"]
 
 
-@pytest.mark.parametrize("claim", readme_claims() + engine_scenes_claims())
+@pytest.mark.parametrize("claim", readme_claims() + engine_scenes_claims() + [regime_claims()[i] for i in (0, 4)])
 def test_the_readme_quotes_its_bench(claim):
     claim = " ".join(claim.replace("+-", "-").split())
     assert claim in README_FLAT, f"README does not say, as its bench does: {claim!r}"
