@@ -4,7 +4,7 @@
 For each scene file: whether its piston stage renders on LAMMPS (tubedem.engines.lammps.check_scene,
 the one line that refuses it otherwise), and which of its packing stages need LIGGGHTS: the pour
 (packing.method 'pour'), the perturbation (every method but Menikoff & Kober's relaxation and
-lattice, which are used as built) and the preload. A scene runs end to end without LIGGGHTS (pip
+lattice, which are used as built, unless it has no speed or no length) and the preload. A scene runs end to end without LIGGGHTS (pip
 alone) when its piston stage renders on LAMMPS and none of its packing stages needs LIGGGHTS. No
 engine runs: this reads the scenes. Writes bench/ENGINE_SCENES.md and bench/engine_scenes.json.
 
@@ -33,8 +33,8 @@ def scene_row(path: Path) -> dict:
     except SceneError as exc:
         refused = str(exc)
     method = scene.packing.method
-    liggghts = [name for name, needed in (("pour", method == "pour"),
-                                          ("perturbation", method not in UNPERTURBED_METHODS),
+    perturbed = method not in UNPERTURBED_METHODS and scene.perturb.mean_free_paths > 0 and scene.perturb.speed_m_s > 0
+    liggghts = [name for name, needed in (("pour", method == "pour"), ("perturbation", perturbed),
                                           ("preload", scene.preload.stress_pa > 0)) if needed]
     return {"scene": portable(path), "packing_method": method, "piston_on_lammps": refused is None,
             "lammps_refuses": refused, "stages_needing_liggghts": liggghts,
@@ -53,7 +53,8 @@ def report(res) -> str:
     lines = ["# Which scene runs on which engine", "", provenance_line(res["provenance"]), "",
              "Every scene of inputs/scenes and bench/scenes. 'piston stage on LAMMPS': the LAMMPS stage renders it "
              "(otherwise the one line it refuses it with). 'Packing stages that need LIGGGHTS': the pour, the "
-             "perturbation (every method but relaxation and lattice, used as built) and the preload. A scene with "
+             "perturbation (every method but relaxation and lattice, used as built, unless perturb.speed_m_s or "
+             "perturb.mean_free_paths is 0) and the preload. A scene with "
              "neither runs end to end with `pip install` alone. No engine runs: `bench/engine_scenes_bench.py` reads the "
              "scenes.", "",
              f"- {sum(r['piston_on_lammps'] for r in rows)} of {len(rows)} scenes' piston stages render on LAMMPS;",

@@ -4,7 +4,7 @@
 Hill & Kapila's Mach numbers divide by a0 of the bed ahead. bench/regime_bench.py takes a0 from the
 slope of the bed's loading law at the preload. Around bench/scenes/sound_pulse.toml (the regime bench's
 bed, pressed to 0.1 MPa between frictionless walls, then pushed between frictionless walls so slowly
-that the step it sends ahead is about 1 and 10 kPa), --seeds packing seeds a speed: the step's flight
+that the step it sends ahead is about 10 kPa), --seeds packing seeds: the step's flight
 time to the end plate and its size at the piston each give a0 (tubedem.study.sound.pulse_sound_speed).
 The law's a0 is read from the regime bench's law runs (reads results/law_preloaded/compaction_law.json,
 which bench/regime_bench.py writes). Before that: how far from rest the pressed bed is when the piston

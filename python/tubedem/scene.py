@@ -116,7 +116,7 @@ SCHEMA: tuple[Key, ...] = (
     Key("numerics", "max_overlap_over_radius", float, 0.05, "Stability limit: largest contact overlap over the grain radius.", lo=0, lo_open=True),
     Key("numerics", "max_contact_step", float, 0.95, "Stability limit: the time step times the contact frequency of the stiffest loaded grain, dt max_i sqrt(sum_c k_c/m_i) (set from bench/INSTRUMENTS.md).", lo=0, lo_open=True),
     Key("numerics", "max_replay_error", float, 0.06, "Stability limit: relative difference of the piston force or the axial stress profile over one frame run at the step and at half of it (output.step_halving_replay; set from bench/INSTRUMENTS.md).", lo=0, lo_open=True),
-    Key("numerics", "engine", str, "liggghts", "Engine of the piston stage: 'liggghts' (LIGGGHTS-PUBLIC 3.8) or 'lammps' (the lammps wheel, GRANULAR: the cross-check engine, circular tubes, no hold, unloading, restarts, cohesion, rolling resistance or wall heating). The packing stages run as for 'liggghts'.", choices=("liggghts", "lammps")),
+    Key("numerics", "engine", str, "liggghts", "Engine of the piston stage: 'liggghts' (LIGGGHTS-PUBLIC 3.8) or 'lammps' (the lammps wheel, GRANULAR: the cross-check engine; circular tubes, no restarts, replay, VTK or preload; cohesion and rolling resistance by LAMMPS' nearest models, docs/theory.md 2.7). The packing stages run as for 'liggghts'.", choices=("liggghts", "lammps")),
     Key("numerics", "processes", int, 0, "MPI processes for LIGGGHTS (0: 2 for beds of 1500 grains or more, else 1, on any machine).", lo=0, hi=256),
 
     Key("output", "stress_profiles", bool, True, "Per-slice axial and radial stress and pressure (needs per-atom stress)."),

@@ -55,7 +55,7 @@ def test_lammps_binary_frames_give_the_same_analysis_bit_for_bit(lammps_run, sma
     """output.dump_format = 'binary' on LAMMPS: its dump.<step>.bin frames (today's format, which names its own
     columns) give the text frames' profiles byte for byte and their fit number for number."""
     text = small_scene_file.read_text().replace("fit_frames = 2", 'fit_frames = 2\ndump_format = "binary"')
-    b = run_scene(text + '\n[numerics]\nengine = "lammps"\n', tmp_path, "small_lammps_bin")
+    b = run_scene(text + '\n[numerics]\nengine = "lammps"\n', tmp_path, "small_lammps_bin", "--packing", lammps_run)
     a = json.loads((lammps_run / "summary.json").read_text())
     assert sorted(p.suffix for p in (b / "dumps").iterdir()) == [".bin"] * a["frames"] + [".txt"]   # + columns.txt
     assert (b / "profiles.csv").read_bytes() == (lammps_run / "profiles.csv").read_bytes()
@@ -75,7 +75,7 @@ def test_a_held_lammps_piston_stands_still_and_the_wall_stops_sliding(lammps_run
 
     text = small_scene_file.read_text().replace("target_stress_pa = 1.0e6", "target_stress_pa = 1.0e6\nhold_frames = 5")
     run = tubedem.open_run(run_scene(text.replace("fit_frames = 2", "fit_frames = 5") + '\n[numerics]\nengine = "lammps"\n',
-                                     tmp_path, "small_held_lammps"))
+                                     tmp_path, "small_held_lammps", "--packing", lammps_run))
     moving = json.loads((lammps_run / "summary.json").read_text())
     s = run.summary
     held = run.profiles.step > s["piston_held_from_step"]
@@ -88,7 +88,7 @@ def test_a_held_lammps_piston_stands_still_and_the_wall_stops_sliding(lammps_run
     assert lo < (s["mu_mobilised"] - moving["mu_mobilised"]) / s["mu_w"] < min(hi, 0.0)
 
 
-def test_lammps_heats_the_wall_as_liggghts_does(small_scene_file, tmp_path):
+def test_lammps_heats_the_wall_as_liggghts_does(small_run, tmp_path):
     """output.wall_heating on both engines, the same bed: LAMMPS' frictional power at the wall (inputs/inc.heating
     on fix tube's contacts), the largest flux and the wall's temperature rise over LIGGGHTS', each within the 99%
     interval of six other seeds' pairs (bench/seeds.json 'heating_lammps_against_liggghts')."""
@@ -96,8 +96,9 @@ def test_lammps_heats_the_wall_as_liggghts_does(small_scene_file, tmp_path):
 
     for side in ("liggghts", "lammps"):
         (tmp_path / side).mkdir()
-    a = json.loads((run_scene(HEATING_SCENE, tmp_path / "liggghts", "heating") / "summary.json").read_text())
-    b_dir = run_scene(HEATING_SCENE + '\n[numerics]\nengine = "lammps"\n', tmp_path / "lammps", "heating_lammps")
+    bed = ("--packing", small_run[0])           # both press the small run's bed (the seeds bench packed its own)
+    a = json.loads((run_scene(HEATING_SCENE, tmp_path / "liggghts", "heating", *bed) / "summary.json").read_text())
+    b_dir = run_scene(HEATING_SCENE + '\n[numerics]\nengine = "lammps"\n', tmp_path / "lammps", "heating_lammps", *bed)
     b = json.loads((b_dir / "summary.json").read_text())
     assert b["piston_engine"] == "lammps" and b["wall_frictional_power_final_w"] > 0
     for key in ("wall_frictional_power_final_w", "wall_heat_flux_max_w_m2", "wall_temperature_rise_max_k"):

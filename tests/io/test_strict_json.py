@@ -131,7 +131,7 @@ def test_json_is_written_only_through_the_strict_writer():
 
     root = ROOT
     allowed = {"python/tubedem/io/atomic.py": 1, "python/tubedem/study/accuracy/identity.py": 1,
-               "python/tubedem/scenetext.py": 1}
+               "python/tubedem/scenetext.py": 1, "python/tubedem/run/shared_packing.py": 1}     # a scene's packing key
     found = {}
     for path in [*(root / "python" / "tubedem").rglob("*.py"), *(root / "bench").glob("*.py"),
                  *(root / "postproc").glob("*.py")]:

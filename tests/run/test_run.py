@@ -120,7 +120,7 @@ def test_binary_frames_give_the_same_analysis_bit_for_bit(small_run, small_scene
     same scene's profiles and fit are those of the text frames, byte for byte."""
     out, summary, _ = small_run
     b = run_scene(small_scene_file.read_text().replace("fit_frames = 2", 'fit_frames = 2\ndump_format = "binary"'),
-                  tmp_path, "small_bin")
+                  tmp_path, "small_bin", "--packing", out)
     assert sorted(p.suffix for p in (b / "dumps").iterdir()) == [".bin"] * summary["frames"] + [".txt"]  # + columns.txt
     assert (b / "profiles.csv").read_bytes() == (out / "profiles.csv").read_bytes()
     binary = json.loads((b / "summary.json").read_text())
@@ -143,7 +143,7 @@ def test_a_held_piston_stands_still_and_the_wall_stops_sliding(small_run, small_
 
     run = tubedem.open_run(run_scene(small_scene_file.read_text().replace(
         "target_stress_pa = 1.0e6", "target_stress_pa = 1.0e6\nhold_frames = 5").replace("fit_frames = 2", "fit_frames = 5"),
-        tmp_path, "small_held"))
+        tmp_path, "small_held", "--packing", out))
     s = run.summary
     held = run.profiles.step > s["piston_held_from_step"]
     assert held.sum() == 5 and np.ptp(run.piston_z_m[held]) == 0.0

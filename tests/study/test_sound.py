@@ -35,13 +35,15 @@ def test_flight_time_and_impedance_give_the_sound_speed(tmp_path):
     assert r["end_over_piston_step"] == pytest.approx(2.0, rel=1e-6)
     assert r["step_over_preload"] == pytest.approx(STEP_PA / BASE_PA, rel=1e-6)
     # a bed twice as fast: the flight time halves
-    r2 = pulse_sound_speed(fake_run(tmp_path, a0=2 * A0))
+    r2 = pulse_sound_speed(fake_run(tmp_path, a0=2 * A0, n=3000))     # the run 2 crossings long, as before
     assert r2["sound_speed_flight_m_s"] == pytest.approx(2 * A0, rel=4e-3)
 
 
-def test_a_pulse_that_arrives_too_late_is_refused(tmp_path):
+def test_a_pulse_that_arrives_too_late_or_too_early_is_refused(tmp_path):
     with pytest.raises(UserInputError, match="stroke"):
         pulse_sound_speed(fake_run(tmp_path, a0=L / (6000 * DT * 0.9)))
+    with pytest.raises(UserInputError, match="echo"):        # four crossings: the echo is back in the plateau
+        pulse_sound_speed(fake_run(tmp_path, a0=4 * A0))
 
 
 def test_the_law_sound_speed_is_its_slope():

@@ -253,7 +253,10 @@ def _parse_binary(buf: bytes, path: str, names: list[str] | None) -> list[Frame]
             if int(take("u1", 1, "the time flag")[0]):
                 time_s = float(take("<f8", 1, "the time")[0])
             own = text("the column names").split()
-            frame_names = own if names is None else names
+            if names is not None and own and own != names:
+                raise DumpError(path, None, f"frame {len(frames) + 1} names its columns {' '.join(own)}, but "
+                                f"{' '.join(names)} were given (columns= or {COLUMNS_FILE})")
+            frame_names = own or names
         if frame_names is None:
             raise DumpError(path, None, f"a binary dump carries no column names: pass columns= or write them "
                             f"into {Path(path).parent / COLUMNS_FILE}")

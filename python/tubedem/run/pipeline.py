@@ -61,6 +61,7 @@ class Run:
                 bed = self.packing() if self.packing_from is None else self.reused_packing()
                 if packing_only:
                     summary = bed.stats | {"stage_wall_time_s": dict(self.ctx.wall)}
+                    self.dir.save_state(bed, self.ctx.wall, self.ctx.steps)      # a bed `run --packing` can press
                     self.dir.done()
                 else:
                     self.dir.save_state(bed, self.ctx.wall, self.ctx.steps)

@@ -22,12 +22,14 @@ from tubedem.run.results import BedResult
 __all__ = ["packing_key", "reuse_packing", "PACKING_LOGS"]
 
 PACKING_LOGS = ("pour", "perturb", "preload")          # the stages whose logs go with the bed
-NOT_PACKING = {"piston": None, "output": None, "scene": ("name", "description"), "numerics": ("engine",)}
+# the process count is checked on its own (the bed's against this scene's), so 0 (chosen by bed size) and its choice agree
+NOT_PACKING = {"piston": None, "output": None, "scene": ("name", "description"), "numerics": ("engine", "processes")}
 
 
 def packing_key(scene_text: str) -> str:
     """The scene's text as the packing stages see it: every table and key but the piston's, the output's, the
-    scene's name and description and the piston stage's engine, in one canonical order."""
+    scene's name and description, the piston stage's engine and the process count (checked on its own), in one
+    canonical order."""
     data = tomllib.loads(scene_text)
     for table, keys in NOT_PACKING.items():
         if keys is None:

@@ -69,8 +69,9 @@ class QuasiStaticLaw:
             g = _cumtrapz(self.compaction(s), np.log(s))
             return s, g
         a = np.geomspace(1e-6 * pre, top - pre, GRID)        # the added stress
-        g = _cumtrapz(self.compaction(pre + a), np.log(a)) + float(self.compaction(pre + a[0]))
-        return pre + a, g
+        s = np.minimum(pre + a, top)                         # not an ulp past the law's top
+        g = _cumtrapz(self.compaction(s), np.log(a)) + float(self.compaction(s[0]))
+        return s, g
 
     def piston_stress_pa(self, travel_m, form: str) -> np.ndarray:
         """The piston's axial stress after a travel X: G(Sigma_p) = X/l_f (NaN beyond the law)."""
@@ -114,6 +115,9 @@ def law_of_run(summary: dict, law_json: dict, length_m: float) -> QuasiStaticLaw
     if not pre > 0:
         raise UserInputError("the quasi-static field needs a preloaded run (preload.stress_pa): a bed at zero "
                              "load has no finite G(Sigma) from Sigma = 0 on a Hertzian law")
+    if not keep_s[-1] > pre:
+        raise UserInputError(f"compaction law: its top ({keep_s[-1]:.3g} Pa) is not above the run's preload ({pre:.3g} Pa); "
+                             f"allowed: a law measured beyond the preload")
     return QuasiStaticLaw(np.array(keep_s), np.array(keep_f), pre, float(summary["phi0"]), float(length_m))
 
 
@@ -174,7 +178,11 @@ def quasi_static_of_run(run, law_json: dict, friction_length_m: float, time_scal
     paths = run.dump_paths()
     if len(paths) < 2:
         raise UserInputError(f"{run.path}: fewer than 2 dumps; allowed: a run with output.frames >= 2")
-    (step_last, w_dem, counts), = _displacements(run, motion.start_z_m, edges, [len(paths) - 1])
+    # the last frame of the stroke: a held or unloaded piston's later frames are not a loading field
+    from tubedem.io.dumps import frame_step
+
+    last = len(paths) - 1 if stop is None else max(i for i, q in enumerate(paths) if frame_step(q) <= stop)
+    (step_last, w_dem, counts), = _displacements(run, motion.start_z_m, edges, [last])
     h = 0.5 * (edges[1:] + edges[:-1])
     x_last = float(motion.start_z_m - motion.face_z_m([step_last])[0])
     full = counts >= 0.5 * np.median(counts[counts > 0])
@@ -284,8 +292,9 @@ def quasi_static_of_runs(runs, law_path, histories) -> tuple[list[dict], list[di
         try:
             q = quasi_static_of_run(run, law_json, float(cal["friction_length_m"]), float(cal["time_s"]),
                                     continuum_piston_pa=(pc["time_s"], pc["axial_stress_pa"]) if pc else None)
-        except UserInputError as exc:
-            left.append({"label": h["run"], "status": "not measured", "error": str(exc)})
+        except (UserInputError, ValueError, KeyError) as exc:      # a damaged dump or log, a law out of range
+            left.append({"label": h["run"], "status": "not measured", "error": f"{exc.__class__.__name__}: {exc}"
+                         if not isinstance(exc, UserInputError) else str(exc)})
             continue
         q.update(run=h["run"], piston_speed_m_s=float(cal["piston_speed_m_s"]), mach_piston=float(cal["mach_piston"]),
                  scaled_time_end=float(q["time_s"][-1]) / float(cal["time_s"]))

@@ -35,8 +35,12 @@ def pulse_sound_speed(run) -> dict:
 
     s = run.summary
     log = read_stage_log(run.path)
-    steps, f_end = thermo_rows(log, "F_end")
-    _, f_pist = thermo_rows(log, "F_pist")
+    try:
+        steps, f_end = thermo_rows(log, "F_end")
+        _, f_pist = thermo_rows(log, "F_pist")
+    except KeyError:
+        raise UserInputError(f"{run.path}: its log has no end plate force; allowed: a run with the wall forces "
+                             f"(output.wall_stress_profiles or output.stability_checks)") from None
     t = steps.astype(float) * run.dt_s
     area = run.section.area_m2
     # the bed at rest between frictionless walls carries one force end to end: the end plate's before the
@@ -63,7 +67,13 @@ def pulse_sound_speed(run) -> dict:
     if t_half > (1.0 - PLATEAU_SHARE) * t[-1]:
         raise UserInputError(f"{run.path}: the pulse reached the end plate in the last quarter of the run; allowed: a "
                              f"longer stroke")
+    if t_half <= BASELINE_SHARE * t[-1] or t[-1] > 3.0 * t_half:
+        raise UserInputError(f"{run.path}: the end plate rose at {t_half:.3g} s of a {t[-1]:.3g} s run, before the "
+                             f"baseline's end or with its first echo back inside the plateau; allowed: a stroke of 1.3-3 "
+                             f"crossings of the bed")
     window = (t >= PISTON_WINDOW[0] * t_half) & (t <= PISTON_WINDOW[1] * t_half) & (steps > 0)
+    if not window.any():
+        raise UserInputError(f"{run.path}: no thermo line at the piston before the echo; allowed: more output.frames")
     step = float(np.median(d_pist[window]))
     return {"flight_time_s": t_half, "bed_length_m": length, "piston_speed_m_s": u, "rho0_kg_m3": rho0,
             "sound_speed_flight_m_s": length / t_half,
@@ -104,7 +114,11 @@ def resting_state(run, window_s: float) -> dict:
     from tubedem.io.logs import read_stage_log
 
     log = read_stage_log(run.path)
-    steps, f_end = thermo_rows(log, "F_end")
+    try:
+        steps, f_end = thermo_rows(log, "F_end")
+    except KeyError:
+        raise UserInputError(f"{run.path}: its log has no end plate force; allowed: a run with the wall forces "
+                             f"(output.wall_stress_profiles or output.stability_checks)") from None
     t = steps.astype(float) * run.dt_s
     sig = f_end / run.section.area_m2
     pre = float(run.summary.get("preload_stress_pa") or math.nan)

@@ -220,21 +220,25 @@ class Sweep:
     command: list[str] = field(default_factory=lambda: [sys.executable, "-m", "tubedem.cli"])
     share_packing: bool = False     # a point presses the bed an earlier point of the same packing built
 
-    def _donor(self, point: SweepPoint):
-        """The finder of a finished packing of the same bed as ``point`` (tubedem.run.shared_packing), for its run."""
+    def _donor(self, point: SweepPoint, keys: dict, finished: set):
+        """The finder of a packing of the same bed as ``point`` (tubedem.run.shared_packing) among the points this
+        sweep has seen finish (``finished``: labels, filled under _LOCK), for its run; None without sharing."""
         if not self.share_packing:
             return None
         from tubedem.run.shared_packing import packing_key
 
-        key = packing_key(point.scene_text)
-        others = [p for p in self.points if p is not point and packing_key(p.scene_text) == key]
+        key = keys[point.label]
+        others = [p.label for p in self.points if p is not point and keys[p.label] == key]
 
         def find():
-            for p in others:
-                d = self.out / "runs" / p.label
-                # its piston stage has begun: the packing (or its copy) is complete
-                if (d / "logs" / "log.piston").is_file() and (d / "packing" / "state.json").is_file():
-                    return d
+            for label in others:
+                d = self.out / "runs" / label
+                if label in finished and (d / "packing" / "state.json").is_file():
+                    try:
+                        if packing_key((d / "inputs" / "scene.toml").read_text()) == key:
+                            return d
+                    except (OSError, ValueError):
+                        continue
             return None
         return find
 
@@ -245,9 +249,22 @@ class Sweep:
         _STOPPING.clear()
         executor = executor or ThreadPoolExecutor(max_workers=jobs)
         futures = {}
+        finished: set[str] = set()          # the points whose runs ended finished in this sweep: packings to share
+        keys = {}
+        if self.share_packing:
+            from tubedem.run.shared_packing import packing_key
+
+            keys = {p.label: packing_key(p.scene_text) for p in self.points}
+
+        def run_one(p):
+            done = _run_point(p, str(self.out / "runs" / p.label), self.command, self._donor(p, keys, finished))
+            if done.status in ("done", "skipped"):
+                with _LOCK:
+                    finished.add(p.label)
+            return done
         try:
             for p in self.points:
-                futures[executor.submit(_run_point, p, str(self.out / "runs" / p.label), self.command, self._donor(p))] = p
+                futures[executor.submit(run_one, p)] = p
             for n, (fut, p) in enumerate(futures.items(), start=1):
                 done = fut.result()
                 p.status, p.summary, p.wall_s, p.error = done.status, done.summary, done.wall_s, done.error

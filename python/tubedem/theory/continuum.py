@@ -118,8 +118,9 @@ class _Stepper:
         return m_f + theta * (m - m_f)
 
     def stage(self, m0, bpsi, bm, a, tol, max_iter=30):
-        """Solve M = bm - a [(s_i - s_{i-1})/dh + c_f (p_{i-1} + p_i)/2], psi = bpsi + a dM/dh
-        for interior nodal M (m0: guess with boundary values set). Returns (M, psi, iterations)."""
+        """Solve M = bm - a [(s_i - s_{i-1})/dh + c_f (p_{i-1} + p_i)/2 + c_f p_pre tanh(M_i/M_s)],
+        psi = bpsi + a dM/dh for interior nodal M (m0: guess with boundary values set; p_pre = 0 without a
+        preload's friction). Returns (M, psi, iterations)."""
         m = self._feasible_start(m0.copy(), bpsi, a)
         if m is None:
             return None
