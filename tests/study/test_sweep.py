@@ -210,8 +210,9 @@ SHARING = textwrap.dedent("""
     import json, sys, pathlib
     args = sys.argv[1:]
     out = pathlib.Path(args[args.index("--out") + 1])
-    for d in ("logs", "packing"):
+    for d in ("logs", "packing", "inputs"):
         (out / d).mkdir(parents=True, exist_ok=True)
+    (out / "inputs" / "scene.toml").write_text(pathlib.Path(args[1]).read_text())
     packing = args[args.index("--packing") + 1] if "--packing" in args else None
     (out / "packing" / "state.json").write_text("{}")
     (out / "logs" / "log.piston").write_text("")

@@ -264,7 +264,9 @@ class Sweep:
             return done
         try:
             for p in self.points:
-                futures[executor.submit(run_one, p)] = p
+                # a packing is shared through this process's threads; another executor (dask) runs each point alone
+                futures[executor.submit(run_one, p) if own else
+                        executor.submit(_run_point, p, str(self.out / "runs" / p.label), self.command)] = p
             for n, (fut, p) in enumerate(futures.items(), start=1):
                 done = fut.result()
                 p.status, p.summary, p.wall_s, p.error = done.status, done.summary, done.wall_s, done.error
