@@ -41,7 +41,7 @@ from tubedem.io.atomic import write_json_atomic  # noqa: E402
 from tubedem.study.quasi_static import EARLIEST_SCALED_TIME, quasi_static_of_runs  # noqa: E402
 
 sys.path.insert(0, str(ROOT / "bench"))
-from harness import before_now_section, kept_once, mean_sd, provenance, provenance_line  # noqa: E402
+from harness import before_now_section, finished_runs, kept_once, mean_sd, provenance, provenance_line  # noqa: E402
 
 SCENE = ROOT / "bench" / "scenes" / "regime_preloaded.toml"
 LAW_SCENE = ROOT / "bench" / "scenes" / "law_preloaded.toml"
@@ -70,9 +70,7 @@ def sweep(scene, speeds, seeds, out, jobs, strokes=False):
     points = [p for u in speeds for p in plan(scene, {"piston.speed_m_s": [u], **(
         {"piston.stroke_m": [stroke_m(u)]} if strokes else {})}, seeds)]
     # each seed packed and pressed once, its bed pressed at every speed (tubedem run --packing)
-    done = Sweep(points, out, share_packing=True).run(jobs=jobs, echo=log)
-    runs = [tubedem.open_run(out / "runs" / p.label) for p in done if p.status in ("done", "skipped")]
-    left = [{"label": p.label, "status": p.status, "error": p.error} for p in done if p.status not in ("done", "skipped")]
+    runs, left = finished_runs(Sweep(points, out, share_packing=True).run(jobs=jobs, echo=log), out)
     return runs, left, time.perf_counter() - t0
 
 
@@ -146,22 +144,21 @@ def main() -> int:
     left += [{"label": r.path.name, "status": "not pressed", "error": f"the servo ended at {preload_reached(r):.2f} of "
               f"preload.stress_pa (allowed within {PRELOAD_TOLERANCE:.0%})"} for r in unpressed]
     all_runs, runs = runs, [r for r in runs if r not in unpressed]
-    rr_all, _ = regime_of(all_runs, law_path)
-    rr, hist = regime_of(runs, law_path, left=left)
+    # every run against its continuum once; the tables take the pressed ones (hist and rr go run by run)
+    out_of = {r.path.name for r in unpressed}
+    skipped = []
+    rr_all, hist_all = regime_of(all_runs, law_path, left=skipped)
+    left += [x for x in skipped if x["label"] not in out_of]
+    kept = [i for i, h in enumerate(hist_all) if h["run"] not in out_of]
+    rr, hist = [rr_all[i] for i in kept], [hist_all[i] for i in kept]
     if len({r.piston_speed_m_s for r in rr}) < 3:
         raise SystemExit(f"regime_bench: fewer than 3 piston speeds measured ({left})")
     summary = summarise(rr)
     summary_all = summarise(rr_all)
-    qs, qs_left = quasi_static_of_runs(runs, law_path, hist)
     # the continuum whose wall holds the preload's share too where the bed slides (a Coulomb wall)
     rr_f, hist_f = regime_of(runs, law_path, preload_friction=True)
-    qs_f, _ = quasi_static_of_runs(runs, law_path, hist_f)
-    by_run = {q["run"]: q for q in qs_f}
-    for q in qs:
-        if q["run"] in by_run and "continuum" in by_run[q["run"]]:
-            q["continuum_preload_friction"] = by_run[q["run"]]["continuum"]
-            q["piston_continuum_preload_friction_pa"] = by_run[q["run"]]["piston_continuum_pa"]
-    for h in hist + hist_f:
+    qs, qs_left = quasi_static_of_runs(runs, law_path, hist, also={"continuum_preload_friction": hist_f})
+    for h in hist_all + hist_f:
         h.pop("piston_continuum", None)      # the quasi-static rows keep it where it is used
     pre = [float(r.summary["preload_stress_pa"]) for r in runs]
     three = [speeds[0], speeds[len(speeds) // 2], speeds[-1]]

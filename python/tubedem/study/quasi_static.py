@@ -121,43 +121,37 @@ def law_of_run(summary: dict, law_json: dict, length_m: float) -> QuasiStaticLaw
     return QuasiStaticLaw(np.array(keep_s), np.array(keep_f), pre, float(summary["phi0"]), float(length_m))
 
 
-def _displacements(run, piston_start_m: float, depth_edges_m: np.ndarray, frame_indices):
-    """Per chosen dump frame: (step, mean grain displacement toward the end plate in each bin of
-    Lagrangian depth below the piston face's start, grains per bin), by grain id against the first frame."""
-    paths = run.dump_paths()
+def _displacements(first_path, frame_path, piston_start_m: float, depth_edges_m: np.ndarray):
+    """(step, mean grain displacement toward the end plate in each bin of Lagrangian depth below the piston
+    face's start, grains per bin) of the dump ``frame_path``, by grain id against the dump ``first_path``."""
     from tubedem.io.dumps import read_dump
 
-    first = read_dump(paths[0])[0]
-    depth0 = piston_start_m - first["z"]
-    b = np.digitize(depth0, depth_edges_m) - 1
+    first, f = read_dump(first_path)[0], read_dump(frame_path)[0]
+    if f.n_atoms != first.n_atoms or not np.array_equal(f["id"], first["id"]):
+        raise UserInputError(f"{frame_path}: not the same grains as the first dump; allowed: a run whose "
+                             f"grains all stay in the tube")
+    b = np.digitize(piston_start_m - first["z"], depth_edges_m) - 1
     ok = (b >= 0) & (b < depth_edges_m.size - 1)
     counts = np.bincount(b[ok], minlength=depth_edges_m.size - 1)
-    out = []
-    for i in frame_indices:
-        f = read_dump(paths[i])[0]
-        if f.n_atoms != first.n_atoms or not np.array_equal(f["id"], first["id"]):
-            raise UserInputError(f"{paths[i]}: not the same grains as the first dump; allowed: a run whose "
-                                 f"grains all stay in the tube")
-        w = first["z"] - f["z"]
-        with np.errstate(invalid="ignore"):
-            mean = np.bincount(b[ok], weights=w[ok], minlength=counts.size) / counts
-        out.append((int(f.timestep), mean, counts))
-    return out
+    with np.errstate(invalid="ignore"):
+        mean = np.bincount(b[ok], weights=(first["z"] - f["z"])[ok], minlength=counts.size) / counts
+    return int(f.timestep), mean, counts
 
 
 def quasi_static_of_run(run, law_json: dict, friction_length_m: float, time_scale_s: float, *,
-                        continuum_piston_pa=None) -> dict:
+                        continua: dict | None = None) -> dict:
     """One preloaded run against the quasi-static field in both forms (module docstring).
 
     ``run``: a :class:`tubedem.api.RunResult` with dumps; ``friction_length_m``: l_f = delta/(mu_mob K);
     ``time_scale_s``: l_f/a0, the unit of t~;
-    ``continuum_piston_pa``: optional (time_s, axial stress at the piston) of the full continuum, the
-    preload included, set beside it. Returns, per form, the piston stress over the DEM's minus 1 at the
+    ``continua``: optional {name: (time_s, axial stress at the piston)} of full continuum solutions, the
+    preload included, each set beside it under its name. Returns, per form, the piston stress over the DEM's minus 1 at the
     last frame and its median over the frames from t~ = EARLIEST_SCALED_TIME; the displacement profile at
     the last frame, as the depth where w falls to half the travel, the form's over the DEM's, and the
     rms of the difference over the travel; and the histories behind them."""
     from tubedem.analysis.stability import thermo_rows
     from tubedem.geometry import PistonMotion
+    from tubedem.io.dumps import frame_step
     from tubedem.io.logs import read_stage_log
 
     s = run.summary
@@ -179,23 +173,20 @@ def quasi_static_of_run(run, law_json: dict, friction_length_m: float, time_scal
     if len(paths) < 2:
         raise UserInputError(f"{run.path}: fewer than 2 dumps; allowed: a run with output.frames >= 2")
     # the last frame of the stroke: a held or unloaded piston's later frames are not a loading field
-    from tubedem.io.dumps import frame_step
-
-    last = len(paths) - 1 if stop is None else max(i for i, q in enumerate(paths) if frame_step(q) <= stop)
-    (step_last, w_dem, counts), = _displacements(run, motion.start_z_m, edges, [last])
+    last = paths[-1] if stop is None else [q for q in paths if frame_step(q) <= stop][-1]
+    step_last, w_dem, counts = _displacements(paths[0], last, motion.start_z_m, edges)
     h = 0.5 * (edges[1:] + edges[:-1])
     x_last = float(motion.start_z_m - motion.face_z_m([step_last])[0])
     full = counts >= 0.5 * np.median(counts[counts > 0])
     out["profile"] = {"step": step_last, "travel_m": x_last, "depth_m": h[full].tolist(), "dem_m": w_dem[full].tolist()}
-    if continuum_piston_pa is not None:
-        tc, pc = (np.asarray(v, float) for v in continuum_piston_pa)
-        pcon = np.interp(t, tc, pc, left=np.nan, right=np.nan)
-        out["piston_continuum_pa"] = pcon.tolist()
+    for name, (tc, pc) in (continua or {}).items():
+        pcon = np.interp(t, np.asarray(tc, float), np.asarray(pc, float), left=np.nan, right=np.nan)
+        out[f"piston_{name}_pa"] = pcon.tolist()
         rel = pcon / p_dem - 1.0
-        out["continuum"] = {"piston_over_dem_last": float(rel[-1]),
-                            "piston_over_dem_late_median": float(np.nanmedian(rel[late])) if late.any() else math.nan}
+        out[name] = {"piston_over_dem_last": float(rel[-1]),
+                     "piston_over_dem_late_median": float(np.nanmedian(rel[late])) if late.any() else math.nan}
     # the DEM's own decay: ln sigma_zz against the distance below the face over the moving zone, last frame
-    l_fit = _stress_decay_length(run, law.preload_pa, 2.0 * d)
+    l_fit = _stress_decay_length(run, law.preload_pa, 2.0 * d, step_last)
     out["stress_decay_length_m"] = l_fit
     out["in_situ_compaction_over_law"] = _in_situ(law, h[full], w_dem[full], x_last, run, step_last, 2.0 * d)
     for name, length in (("", friction_length_m), ("_fitted_length", l_fit)):
@@ -236,10 +227,10 @@ def _last_profile(run, step: int):
     return zp - np.asarray(pr.z_m, float), np.asarray(pr.sigma_zz_pa, float)[k]
 
 
-def _stress_decay_length(run, preload_pa: float, exclude_m: float) -> float:
+def _stress_decay_length(run, preload_pa: float, exclude_m: float, step: int) -> float:
     """-1/slope of ln sigma_zz against the distance below the face, over the slices more than ``exclude_m``
-    below it that carry twice the preload or more (the moving zone), at the last frame."""
-    s, sig = _last_profile(run, int(np.asarray(run.profiles.step)[-1]))
+    below it that carry twice the preload or more (the moving zone), at the profile frame nearest ``step``."""
+    s, sig = _last_profile(run, step)
     ok = (s > exclude_m) & np.isfinite(sig) & (sig >= 2.0 * preload_pa)
     if ok.sum() < 4:
         return math.nan
@@ -269,11 +260,12 @@ def _in_situ(law: QuasiStaticLaw, h, w, travel: float, run, step: int, exclude_m
             "depths": int(ratio.size)}
 
 
-def quasi_static_of_runs(runs, law_path, histories) -> tuple[list[dict], list[dict]]:
+def quasi_static_of_runs(runs, law_path, histories, also: dict | None = None) -> tuple[list[dict], list[dict]]:
     """Every preloaded run of a regime sweep against the quasi-static field: ``runs`` the
     :class:`tubedem.api.RunResult`, ``histories`` :func:`tubedem.study.regime.regime_of_runs`' (their
-    calibrations and the continuum's piston stress). Returns (one dict a run, with its piston speed and
-    t~ at the end; the runs left out, each with its one-line reason)."""
+    calibrations and the continuum's piston stress, set beside as 'continuum'); ``also``: {name: the
+    histories of another continuum of the same runs}, each set beside under its name. Returns (one dict a
+    run, with its piston speed and t~ at the end; the runs left out, each with its one-line reason)."""
     import json
 
     try:
@@ -281,17 +273,23 @@ def quasi_static_of_runs(runs, law_path, histories) -> tuple[list[dict], list[di
     except (OSError, ValueError) as exc:
         raise UserInputError(f"compaction law {law_path}: cannot be read ({exc.__class__.__name__})") from None
     # a run's name is unique within one sweep, its piston speed tells two sweeps' runs apart
+    def key(h):
+        return h["run"], float(h["calibration"]["piston_speed_m_s"])
+
     by_name = {(r.path.name, float(r.summary["piston_speed_m_s"])): r for r in runs}
+    others = {name: {key(h): h for h in hs} for name, hs in (also or {}).items()}
     out, left = [], []
     for h in histories:
         cal = h["calibration"]
-        run = by_name.get((h["run"], float(cal["piston_speed_m_s"])))
+        run = by_name.get(key(h))
         if run is None:
             continue
-        pc = h.get("piston_continuum")
+        continua = {name: (g["piston_continuum"]["time_s"], g["piston_continuum"]["axial_stress_pa"])
+                    for name, g in (("continuum", h), *((n, o.get(key(h))) for n, o in others.items()))
+                    if g and g.get("piston_continuum")}
         try:
             q = quasi_static_of_run(run, law_json, float(cal["friction_length_m"]), float(cal["time_s"]),
-                                    continuum_piston_pa=(pc["time_s"], pc["axial_stress_pa"]) if pc else None)
+                                    continua=continua)
         except (UserInputError, ValueError, KeyError) as exc:      # a damaged dump or log, a law out of range
             left.append({"label": h["run"], "status": "not measured", "error": f"{exc.__class__.__name__}: {exc}"
                          if not isinstance(exc, UserInputError) else str(exc)})
