@@ -5,7 +5,8 @@ machine, cores, command); ``mean_sd`` is the mean and seed standard deviation of
 (None when there are none); ``portable`` names a path relative to the repository, never by this
 machine's absolute path.
 
-``reanalyse_runs`` brings a sweep's finished runs to this version's analysis before a bench reads them;
+``reanalyse_runs`` brings a sweep's finished runs to this version's analysis before a bench reads them,
+``finished_runs`` opens them and lists the others;
 ``kept_once`` carries a value from a bench's previous file (the old value shown once beside the new), and
 ``before_now_section`` tables the two, group by group.
 
@@ -88,6 +89,19 @@ def reanalyse_runs(out: Path, points, echo=print) -> int:
             n += 1
             echo(f"reanalysed {portable(d)}")
     return n
+
+
+def finished_runs(done, out: Path):
+    """A sweep's finished points opened as runs (:func:`tubedem.open_run`), and the others as
+    {label, status, error} rows for the bench's 'left out'."""
+    import sys
+
+    sys.path.insert(0, str(ROOT / "python"))
+    import tubedem
+
+    ok = ("done", "skipped")
+    return ([tubedem.open_run(Path(out) / "runs" / p.label) for p in done if p.status in ok],
+            [{"label": p.label, "status": p.status, "error": p.error} for p in done if p.status not in ok])
 
 
 def kept_once(old_json: Path, key: str, make):

@@ -31,12 +31,11 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "python"))
 
-import tubedem  # noqa: E402
 from tubedem.study.hugoniot import continuum_shock  # noqa: E402
 from tubedem.study.law import measure_law  # noqa: E402
 from tubedem.study.sweep import Sweep, plan  # noqa: E402
 from tubedem.io.atomic import write_json_atomic  # noqa: E402
-from harness import mean_sd  # noqa: E402  (the mean and seed sd, None-safe)
+from harness import finished_runs, mean_sd  # noqa: E402  (mean_sd: the mean and seed sd, None-safe)
 
 BEDS = {  # name: (scene, bed length m, piston speeds m/s)
     "short": (ROOT / "bench" / "scenes" / "law_rate.toml", 0.020, (5.0, 1.5, 0.5, 0.15)),
@@ -102,9 +101,7 @@ def measure_bed(bed, scene, length_m, u, out, args, points, wall):
     done = Sweep(plan(scene, {"piston.speed_m_s": [u]}, args.seeds), d).run(
         jobs=args.jobs, echo=lambda m: print(m, file=sys.stderr))
     wall[f"{bed} {u:g}"] = time.perf_counter() - t0
-    runs = [tubedem.open_run(d / "runs" / p.label) for p in done if p.status in ("done", "skipped")]
-    left = [{"label": p.label, "status": p.status, "error": p.error} for p in done
-            if p.status not in ("done", "skipped")]
+    runs, left = finished_runs(done, d)
     if not runs:
         print(f"law_rate_bench: no run of the {bed} bed at {u:g} m/s finished ({left})", file=sys.stderr)
         return None

@@ -26,8 +26,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "python"))
 sys.path.insert(0, str(ROOT / "bench"))
 
-import tubedem  # noqa: E402
-from harness import mean_sd, provenance, provenance_line, write_bench  # noqa: E402
+from harness import finished_runs, mean_sd, provenance, provenance_line, write_bench  # noqa: E402
 from tubedem.study.law import measure_law, write_law  # noqa: E402
 from tubedem.study.regime import regime_of_runs, summarise  # noqa: E402
 from tubedem.study.sweep import Sweep, plan  # noqa: E402
@@ -46,10 +45,7 @@ def log(msg):
 
 def runs_of(scene, grid: dict, seeds: int, out: Path, jobs: int):
     points = [p for g in grid for p in plan(scene, g, seeds)] if isinstance(grid, list) else plan(scene, grid, seeds)
-    done = Sweep(points, out, share_packing=True).run(jobs=jobs, echo=log)      # each seed packed once
-    runs = [tubedem.open_run(out / "runs" / p.label) for p in done if p.status in ("done", "skipped")]
-    left = [{"label": p.label, "status": p.status, "error": p.error} for p in done if p.status not in ("done", "skipped")]
-    return runs, left
+    return finished_runs(Sweep(points, out, share_packing=True).run(jobs=jobs, echo=log), out)      # each seed packed once
 
 
 def asymptote_pa(run, law_path: Path) -> float:

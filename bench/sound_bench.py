@@ -25,7 +25,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "python"))
 
 import tubedem  # noqa: E402
-from harness import mean_sd, portable, provenance, provenance_line, write_bench  # noqa: E402
+from harness import finished_runs, mean_sd, portable, provenance, provenance_line, write_bench  # noqa: E402
 from tubedem.errors import UserInputError  # noqa: E402
 from tubedem.study.sound import law_sound_speed, pulse_sound_speed, resting_state  # noqa: E402
 from tubedem.study.sweep import Sweep, plan  # noqa: E402
@@ -56,16 +56,12 @@ def main() -> int:
     out = Path(args.out)
     points = [p for u in SPEEDS for p in plan(SCENE, {"piston.speed_m_s": [u], "piston.stroke_m": [u * STROKE_TIME_S]},
                                                args.seeds)]
-    done = Sweep(points, out).run(jobs=args.jobs, echo=lambda m: print(m, file=sys.stderr))
+    finished, left = finished_runs(Sweep(points, out).run(jobs=args.jobs, echo=lambda m: print(m, file=sys.stderr)), out)
     law = json.loads(LAW.read_text())
     a_law = None
-    runs, left = [], []
-    for p in done:
-        if p.status not in ("done", "skipped"):
-            left.append({"label": p.label, "status": p.status, "error": p.error})
-            continue
-        run = tubedem.open_run(out / "runs" / p.label)
-        row = {"label": p.label, "seed": p.seed, "preload_stress_pa": run.summary["preload_stress_pa"],
+    runs = []
+    for run in finished:
+        row = {"label": run.path.name, "seed": run.scene.scene.seed, "preload_stress_pa": run.summary["preload_stress_pa"],
                "phi0": run.summary["phi0"], "law": law_sound_speed(law, float(run.summary["preload_stress_pa"]))}
         a_law = row["law"]["sound_speed_m_s"]
         row["resting"] = resting_state(run, WINDOW_SHARE * float(run.summary["bed_length_m"]) / a_law)

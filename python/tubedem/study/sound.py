@@ -25,32 +25,37 @@ BASELINE_SHARE = 0.2        # the first fifth of the run: before the step can re
 PISTON_WINDOW = (0.25, 0.9)  # the step at the piston: between these shares of the flight time (before its echo)
 
 
+def _forces(run, *columns):
+    """(steps, t in s, each thermo column over the section's area in Pa) of the run's piston-stage log; a log
+    without them is one line."""
+    from tubedem.analysis.stability import thermo_rows
+    from tubedem.io.logs import read_stage_log
+
+    log = read_stage_log(run.path)
+    try:
+        rows = [thermo_rows(log, c) for c in columns]
+    except KeyError:
+        raise UserInputError(f"{run.path}: its log has no end plate force; allowed: a run with the wall forces "
+                             f"(output.wall_stress_profiles or output.stability_checks)") from None
+    steps = rows[0][0]
+    return steps, steps.astype(float) * run.dt_s, *(v / run.section.area_m2 for _, v in rows)
+
+
 def pulse_sound_speed(run) -> dict:
     """a0 of one weak-pulse run (:class:`tubedem.api.RunResult`): from the flight time to the end plate,
     t_half, where the end plate's added force first reaches half its final plateau (a0 = L/t_half), and
     from the step's size at the piston (a0 = Delta Sigma/(rho0 u)). Also the end plate's plateau over
     the piston's step (2 for a rigid wall) and the step over the preload."""
-    from tubedem.analysis.stability import thermo_rows
-    from tubedem.io.logs import read_stage_log
-
     s = run.summary
-    log = read_stage_log(run.path)
-    try:
-        steps, f_end = thermo_rows(log, "F_end")
-        _, f_pist = thermo_rows(log, "F_pist")
-    except KeyError:
-        raise UserInputError(f"{run.path}: its log has no end plate force; allowed: a run with the wall forces "
-                             f"(output.wall_stress_profiles or output.stability_checks)") from None
-    t = steps.astype(float) * run.dt_s
-    area = run.section.area_m2
+    steps, t, end, pist = _forces(run, "F_end", "F_pist")
     # the bed at rest between frictionless walls carries one force end to end: the end plate's before the
     # step arrives is the baseline of both (the piston's own force is not computed at step 0)
     before = t <= BASELINE_SHARE * t[-1]
     if before.sum() < 3:
         raise UserInputError(f"{run.path}: fewer than 3 thermo lines before the pulse can arrive; allowed: more "
                              f"output.frames")
-    base = float(np.median(f_end[before]))
-    d_end, d_pist = (f_end - base) / area, (f_pist - base) / area
+    base = float(np.median(end[before]))
+    d_end, d_pist = end - base, pist - base
     length, u = float(s["bed_length_m"]), float(s["piston_speed_m_s"])
     rho0 = float(s["density_kg_m3"]) * float(s["phi0"])
     tail = t >= (1.0 - PLATEAU_SHARE) * t[-1]
@@ -79,7 +84,7 @@ def pulse_sound_speed(run) -> dict:
             "sound_speed_flight_m_s": length / t_half,
             "sound_speed_impedance_m_s": step / (rho0 * u),
             "piston_step_pa": step, "end_plateau_pa": plateau, "end_over_piston_step": plateau / step,
-            "baseline_stress_pa": base / area,
+            "baseline_stress_pa": base,
             "step_over_preload": step / float(s.get("preload_stress_pa") or math.nan)}
 
 
@@ -110,17 +115,7 @@ def resting_state(run, window_s: float) -> dict:
     first ``window_s`` of the stage (before any wave from the piston reaches it) against the preload, as its
     mean, lowest and highest over the preload minus 1 (all 0 for a bed at rest). A window holds less than one
     period of the bed's ringing, so it is not split into a drift and a ringing."""
-    from tubedem.analysis.stability import thermo_rows
-    from tubedem.io.logs import read_stage_log
-
-    log = read_stage_log(run.path)
-    try:
-        steps, f_end = thermo_rows(log, "F_end")
-    except KeyError:
-        raise UserInputError(f"{run.path}: its log has no end plate force; allowed: a run with the wall forces "
-                             f"(output.wall_stress_profiles or output.stability_checks)") from None
-    t = steps.astype(float) * run.dt_s
-    sig = f_end / run.section.area_m2
+    _, t, sig = _forces(run, "F_end")
     pre = float(run.summary.get("preload_stress_pa") or math.nan)
     w = t <= window_s
     if w.sum() < 5:
