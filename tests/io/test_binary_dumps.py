@@ -11,14 +11,17 @@ import pytest
 from tubedem.io.dumps import COLUMNS_FILE, DumpError, iter_dumps, read_dump
 
 
+def _chunks(values, chunks: int) -> bytes:
+    """The per-atom values as ``chunks`` chunks (one per writing process), each its size then its doubles."""
+    return b"".join(np.array([part.size], "<i4").tobytes() + part.astype("<f8").tobytes()
+                    for part in np.array_split(values, chunks))
+
+
 def _binary_frame(step, ids, values, box=((0, 1), (0, 2), (-1, 3)), chunks=2) -> bytes:
     n, size_one = values.shape
     head = np.array([step, n], "<i8").tobytes() + np.array([0, 1, 1, 1, 1, 0, 0], "<i4").tobytes()
     head += np.asarray(box, "<f8").ravel().tobytes() + np.array([size_one, chunks], "<i4").tobytes()
-    body = b""
-    for part in np.array_split(values, chunks):
-        body += np.array([part.size], "<i4").tobytes() + part.astype("<f8").tobytes()
-    return head + body
+    return head + _chunks(values, chunks)
 
 
 def test_synthetic_binary_frames_sorted_by_id(tmp_path):
@@ -107,10 +110,7 @@ def _lammps_frame(step, values, names, time=None, units="si", chunks=2) -> bytes
     head += (b"\x01" + np.array([time], "<f8").tobytes()) if time is not None else b"\x00"
     cols = " ".join(names).encode()
     head += np.array([len(cols)], "<i4").tobytes() + cols + np.array([chunks], "<i4").tobytes()
-    body = b""
-    for part in np.array_split(values, chunks):
-        body += np.array([part.size], "<i4").tobytes() + part.astype("<f8").tobytes()
-    return head + body
+    return head + _chunks(values, chunks)
 
 
 def test_todays_lammps_frames_name_their_own_columns(tmp_path):

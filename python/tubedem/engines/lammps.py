@@ -31,7 +31,7 @@ from tubedem.engines.liggghts import LaunchProfile
 from tubedem.engines.render import VAR_DOCS, _safe_comment, dump_columns, frame_suffix, target_stop, variable_lines
 from tubedem.errors import SceneError
 from tubedem.scene import Scene
-from tubedem.timestep import rayleigh_time_s
+from tubedem.timestep import rayleigh_time_s, shear_modulus_pa
 
 __all__ = ["RENDERED_EFFECTS", "check_scene", "render_piston", "lammps_values", "lammps_executable", "lammps_env",
            "lammps_profile", "tangential_damping_ratio"]
@@ -137,7 +137,7 @@ def rolling_stiffness(scene: Scene) -> float:
     overlap of ROLLING_OVERLAP of their radius, G* = G/(2 (2 - nu)). Past it the torque is capped at
     mu_r F_n R*, LIGGGHTS' cdt torque; the spring only sets how soon a contact reaches that cap."""
     m, r = scene.material, 0.5 * scene.bed.particle_diameter_m
-    g_star = m.youngs_modulus_pa / (2.0 * (1.0 + m.poisson_ratio)) / (2.0 * (2.0 - m.poisson_ratio))
+    g_star = shear_modulus_pa(m.youngs_modulus_pa, m.poisson_ratio) / (2.0 * (2.0 - m.poisson_ratio))
     return 8.0 * g_star * math.sqrt(0.5 * r * ROLLING_OVERLAP * r)
 
 
