@@ -93,7 +93,7 @@ def test_a_bed_of_another_scene_is_refused_in_one_line(regimes, tmp_path):
     scene.write_text(_scene(1.0).replace("length_m = 0.030", "length_m = 0.020"))
     proc = run_cli("run", scene, "--out", tmp_path / "run", "--packing", regimes["root"] / "u1" / "run")
     assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1 and "packed another bed" in proc.stderr
-    assert not (tmp_path / "run" / "summary.json").exists()
+    assert not (tmp_path / "run").exists()          # refused before the run directory is made
 
 
 def test_the_bed_is_pressed_to_its_preload(regimes):

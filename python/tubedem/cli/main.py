@@ -55,8 +55,13 @@ def _cmd_run(args) -> int:
     with signals_stop_the_run():
         scene = with_engine_options(load(args.scene), args.np, args.engine)
         out = args.out or _default_out(scene)
-        if args.packing and Path(args.packing).resolve() == Path(out).resolve():
-            raise UserInputError(f"--packing {args.packing}: the run's own --out; allowed: another run's directory")
+        if args.packing:
+            from tubedem.run.context import processes_for
+            from tubedem.run.shared_packing import donor_bed
+
+            if Path(args.packing).resolve() == Path(out).resolve():
+                raise UserInputError(f"--packing {args.packing}: the run's own --out; allowed: another run's directory")
+            donor_bed(args.packing, scene.text or "", lambda n: processes_for(scene, n))     # refused before --out is made
         run = Run(scene, out, progress=None if not args.no_progress else False, echo=_echo(args.quiet),
                   overwrite=args.overwrite, packing_from=args.packing)
         summary = run.resume() if args.resume else run.execute()

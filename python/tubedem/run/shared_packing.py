@@ -19,7 +19,7 @@ from pathlib import Path
 from tubedem.errors import RunDirError
 from tubedem.run.results import BedResult
 
-__all__ = ["packing_key", "reuse_packing", "PACKING_LOGS"]
+__all__ = ["packing_key", "donor_bed", "reuse_packing", "PACKING_LOGS"]
 
 PACKING_LOGS = ("pour", "perturb", "preload")          # the stages whose logs go with the bed
 # the process count is checked on its own (the bed's against this scene's), so 0 (chosen by bed size) and its choice agree
@@ -42,11 +42,10 @@ def packing_key(scene_text: str) -> str:
     return json.dumps(data, sort_keys=True, default=str)
 
 
-def reuse_packing(source: str | Path, run_dir: Path, scene_text: str, processes_of) -> tuple[BedResult, dict]:
-    """The bed of the finished packing in ``source`` for a run of ``scene_text`` in ``run_dir``, and its stages'
-    steps: its packing/ folder and packing-stage logs copied over, after checking it packed the same scene on
-    the MPI process count ``processes_of(n_particles)`` gives this one; anything else is one line naming what
-    differs (RunDirError, exit 2)."""
+def donor_bed(source: str | Path, scene_text: str, processes_of) -> tuple[BedResult, dict]:
+    """The bed and stage steps of the finished packing in ``source``, after checking it packed the same scene as
+    ``scene_text`` on the MPI process count ``processes_of(n_particles)`` gives it; anything else is one line
+    naming what differs (RunDirError, exit 2). Copies nothing: a run checks its source before it starts."""
     from tubedem.run.rundir import RunDir
 
     src = Path(source)
@@ -67,6 +66,14 @@ def reuse_packing(source: str | Path, run_dir: Path, scene_text: str, processes_
     if bed.processes != processes:
         raise RunDirError(f"--packing {src}: packed on {bed.processes} MPI process(es), this scene gives {processes}; "
                           f"allowed: the same process count (numerics.processes)")
+    return bed, steps
+
+
+def reuse_packing(source: str | Path, run_dir: Path, scene_text: str, processes_of) -> tuple[BedResult, dict]:
+    """The bed of the finished packing in ``source`` for a run of ``scene_text`` in ``run_dir``, and its stages'
+    steps (checked by :func:`donor_bed`): its packing/ folder and packing-stage logs copied over."""
+    src = Path(source)
+    bed, steps = donor_bed(src, scene_text, processes_of)
     try:
         shutil.copytree(src / "packing", run_dir / "packing", dirs_exist_ok=True)
         for stage in PACKING_LOGS:
